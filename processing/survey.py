@@ -1,0 +1,168 @@
+"""The survey: one row per input record, its positions, its CRS and its source.
+
+A :class:`Survey` keeps two tables side by side, row for row:
+
+* ``fixes``, the canonical columns the processing reads: ``easting`` and
+  ``northing`` (m, projected CRS, NaN where the row has no usable fix),
+  ``has_fix`` (bool) and, when the input has them, ``elevation`` (m),
+  ``time`` (s, UTC epoch seconds when the input gives a date),
+  ``line`` (survey line or pass label), the attitude ``roll``, ``pitch`` and
+  ``heading`` (degrees), and ``latitude``/``longitude`` (degrees, WGS 84) for
+  geographic input;
+* ``table``, every input column under its input name, in input order, with
+  the values as read (numbers, text, timestamps). It is what the GeoPackage
+  carries through unchanged.
+
+``roles`` says which input column supplied which canonical role.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pyproj
+
+from .errors import ColumnError, TooFewFixesError, ValueRangeError
+
+__all__ = ["Survey", "ROLES", "ATTITUDE_ROLES"]
+
+#: Canonical roles a reader may fill, in the order they are reported.
+ROLES = (
+    "easting",
+    "northing",
+    "latitude",
+    "longitude",
+    "elevation",
+    "time",
+    "line",
+    "roll",
+    "pitch",
+    "heading",
+)
+#: The attitude roles, in degrees (see ``processing.orientation`` for conventions).
+ATTITUDE_ROLES = ("roll", "pitch", "heading")
+
+
+@dataclass(eq=False)
+class Survey:
+    """A survey as read from one file.
+
+    Parameters
+    ----------
+    fixes : pandas.DataFrame
+        Canonical columns (see the module docstring). Must hold ``easting``,
+        ``northing`` and ``has_fix``; every other canonical column is optional.
+    table : pandas.DataFrame
+        Every input column, under its input name, one row per input row.
+    crs : pyproj.CRS
+        The projected CRS of ``easting`` and ``northing``.
+    roles : dict of str to str
+        Canonical role -> input column name that supplied it.
+    source : Path, optional
+        The file the survey was read from.
+    format : str
+        The reader that produced it (``"delimited"``, ``"geosoft-xyz"``,
+        ``"nmea"``, ``"geonics-r31"``, ``"geonics-r61"``, ``"vector"``,
+        ``"simulated"``).
+
+    Examples
+    --------
+    >>> import pandas as pd
+    >>> fixes = pd.DataFrame({"easting": [0.0, 0.05, float("nan")],
+    ...                       "northing": [0.0, 0.0, float("nan")],
+    ...                       "has_fix": [True, True, False]})
+    >>> s = Survey(fixes, table=pd.DataFrame({"E": [0.0, 0.05, None]}),
+    ...            crs="EPSG:32616", roles={"easting": "E"})
+    >>> len(s), s.n_fixes, s.crs.to_epsg()
+    (3, 2, 32616)
+    """
+
+    fixes: pd.DataFrame
+    table: pd.DataFrame
+    crs: pyproj.CRS
+    roles: dict = field(default_factory=dict)
+    source: Path | None = None
+    format: str = "delimited"
+
+    def __post_init__(self):
+        self.crs = pyproj.CRS.from_user_input(self.crs)
+        if self.source is not None:
+            self.source = Path(self.source)
+        if self.crs.is_geographic:
+            raise ValueRangeError(
+                f"easting/northing must be in a projected CRS, got geographic {self.crs.name}",
+                path=self.source,
+                fix="project the coordinates, or pass a projected CRS such as a UTM zone",
+            )
+        for name in ("easting", "northing", "has_fix"):
+            if name not in self.fixes:
+                raise ColumnError(
+                    f"the fixes table lacks the canonical column '{name}'", path=self.source
+                )
+        if len(self.fixes) != len(self.table):
+            raise ValueError("fixes and table must have one row per input row each")
+        self.fixes = self.fixes.reset_index(drop=True)
+        self.table = self.table.reset_index(drop=True)
+        has_fix = (
+            self.fixes["has_fix"].to_numpy(bool)
+            & np.isfinite(self.fixes["easting"].to_numpy(float))
+            & np.isfinite(self.fixes["northing"].to_numpy(float))
+        )
+        self.fixes["has_fix"] = has_fix
+        self.fixes.loc[~has_fix, ["easting", "northing"]] = np.nan
+        if has_fix.sum() < 2:
+            raise TooFewFixesError(
+                f"only {int(has_fix.sum())} of {len(has_fix)} rows carry a usable position fix; "
+                "at least two are needed",
+                path=self.source,
+                fix="check the coordinate columns (or name them with columns=/--easting-col) "
+                "and the fix quality",
+            )
+
+    def __len__(self):
+        return len(self.fixes)
+
+    @property
+    def n_fixes(self):
+        """Number of rows with a usable fix."""
+        return int(self.fixes["has_fix"].sum())
+
+    @property
+    def easting(self):
+        """Easting of every row (m, NaN where no fix)."""
+        return self.fixes["easting"].to_numpy(float)
+
+    @property
+    def northing(self):
+        """Northing of every row (m, NaN where no fix)."""
+        return self.fixes["northing"].to_numpy(float)
+
+    @property
+    def has_fix(self):
+        """True for the rows with a usable fix."""
+        return self.fixes["has_fix"].to_numpy(bool)
+
+    @property
+    def has_attitude(self):
+        """True when roll, pitch and heading are all present."""
+        return all(r in self.fixes for r in ATTITUDE_ROLES)
+
+    def get(self, role):
+        """A canonical column as a float array, or None when the survey lacks it."""
+        if role not in self.fixes:
+            return None
+        return self.fixes[role].to_numpy()
+
+    @property
+    def channels(self):
+        """Numeric input columns that fill no canonical role (sensor readings)."""
+        used = set(self.roles.values())
+        return [
+            c
+            for c in self.table.columns
+            if c not in used and pd.api.types.is_numeric_dtype(self.table[c])
+            and not pd.api.types.is_bool_dtype(self.table[c])
+        ]
