@@ -166,7 +166,7 @@ def linear_predictive(values, order=6):
     valid = np.isfinite(x)
     filled = np.where(valid, x, 0.0)
     left, _ = _run_extent(valid)
-    npts = np.minimum(left, order) + 1  # points in the fit, current one included
+    npts = np.maximum(np.minimum(left, order), 0) + 1  # points in the fit, current one included
     # Running sums over the last (order+1) samples via cumulative sums; the
     # window is then trimmed to npts by subtracting the sum before its start.
     n = x.shape[0]
