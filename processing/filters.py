@@ -62,9 +62,7 @@ def window_taps(order, window="rectangular"):
     elif window == "hamming":
         w = signal.windows.hamming(n, sym=True) if n > 1 else np.ones(1)
     else:
-        raise SurveyError(
-            f"unknown window {window!r}", fix=f"choose one of {', '.join(WINDOWS)}"
-        )
+        raise SurveyError(f"unknown window {window!r}", fix=f"choose one of {', '.join(WINDOWS)}")
     return w / w.sum()
 
 
@@ -187,7 +185,9 @@ def linear_predictive(values, order=6):
     m_last = np.broadcast_to(idx, x.shape)
     m_first = m_last - p + 1
     sm = p * (m_first + m_last) / 2
-    smm = (m_last * (m_last + 1) * (2 * m_last + 1) - (m_first - 1) * m_first * (2 * m_first - 1)) / 6
+    smm = (
+        m_last * (m_last + 1) * (2 * m_last + 1) - (m_first - 1) * m_first * (2 * m_first - 1)
+    ) / 6
     var_m = smm - sm * sm / p  # p times the variance of m
     with np.errstate(invalid="ignore", divide="ignore"):
         alpha = (smz - sm * sz / p) / var_m

@@ -163,6 +163,7 @@ class Survey:
         return [
             c
             for c in self.table.columns
-            if c not in used and pd.api.types.is_numeric_dtype(self.table[c])
+            if c not in used
+            and pd.api.types.is_numeric_dtype(self.table[c])
             and not pd.api.types.is_bool_dtype(self.table[c])
         ]

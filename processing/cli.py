@@ -1,0 +1,202 @@
+"""The ``cartgps`` command.
+
+Subcommands (see ``cartgps --help`` and DESIGN.md, which this follows):
+
+* ``cartgps simulate NAME --out FILE.csv``: one of the report's simulated surveys;
+* ``cartgps correct SURVEY --out OUT.gpkg``: correct the positions, write the ``fixes`` layer;
+* ``cartgps study gps-filters --out FILE.csv``: the report's filter study (sections 4.2-4.3).
+
+Exit status 0 on success and 2 on bad input, with one message on stderr and no
+traceback; no output file is left behind on failure.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from .errors import OutputError, SurveyError
+from .survey import ROLES
+
+__all__ = ["main", "build_parser"]
+
+STUDIES = ("gps-filters",)
+
+
+def _positive_int(text):
+    value = int(text)
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be a whole number >= 1, got {text}")
+    return value
+
+
+def _nonnegative_float(text):
+    value = float(text)
+    if not value >= 0:
+        raise argparse.ArgumentTypeError(f"must be a number >= 0, got {text}")
+    return value
+
+
+def _check_new_output(path, overwrite, *inputs):
+    path = Path(path)
+    for source in inputs:
+        if source is not None and path.exists() and Path(source).exists():
+            if path.resolve() == Path(source).resolve():
+                raise OutputError(
+                    "the output is the input file; cartgps never writes over its input",
+                    path=path,
+                    fix="choose another output name",
+                )
+    if path.exists() and not overwrite:
+        raise OutputError(
+            "the output file exists already", path=path, fix="pass --overwrite to replace it"
+        )
+    if not path.parent.is_dir():
+        raise OutputError(
+            f"the output folder {path.parent} does not exist",
+            path=path,
+            fix="create the folder first or choose another output path",
+        )
+    return path
+
+
+def _write_csv_atomically(frame, path):
+    import os
+
+    tmp = path.with_name(f".{path.name}.partial-{os.getpid()}")
+    try:
+        frame.to_csv(tmp, index=False)
+        os.replace(tmp, path)
+    finally:
+        if tmp.exists():
+            tmp.unlink()
+
+
+def _cmd_simulate(args):
+    from .simulate import simulate
+
+    out = _check_new_output(args.out, args.overwrite)
+    truth_path = out.with_name(f"{out.stem}_truth{out.suffix}")
+    _check_new_output(truth_path, args.overwrite)
+    sim = simulate(args.name, sigma2=args.sigma2, rho=args.rho, seed=args.seed)
+    _write_csv_atomically(sim.data, out)
+    _write_csv_atomically(sim.truth, truth_path)
+    print(f"wrote {len(sim.data)} fixes to {out} (truth in {truth_path})")
+    return 0
+
+
+def _columns_from(args):
+    return {role: getattr(args, f"{role}_col") for role in ROLES if getattr(args, f"{role}_col")}
+
+
+def _cmd_correct(args):
+    from .correction import correct
+    from .export import write_geopackage
+    from .readers import read_survey
+
+    _check_new_output(args.out, args.overwrite, args.survey)
+    survey = read_survey(args.survey, crs=args.crs, columns=_columns_from(args) or None)
+    correction = correct(survey, method=args.method, order=args.order, window=args.window)
+    out = write_geopackage(
+        args.out,
+        survey,
+        correction,
+        overwrite=args.overwrite,
+        parameters={"command": "correct", "crs": survey.crs.to_string()},
+    )
+    print(
+        f"{survey.source}: {len(survey)} rows, {survey.n_fixes} with a fix, "
+        f"corrected with {correction.method}; wrote {out}"
+    )
+    return 0
+
+
+def _cmd_study(args):
+    from .studies import gps_filter_study
+
+    out = _check_new_output(args.out, args.overwrite)
+    if args.name == "gps-filters":
+        study = gps_filter_study(realizations=args.realizations, seed=args.seed)
+        study.to_csv(out)
+    print(f"wrote {out}")
+    return 0
+
+
+def build_parser():
+    """The argument parser of the ``cartgps`` command."""
+    from .correction import METHODS
+    from .filters import WINDOWS
+
+    parser = argparse.ArgumentParser(
+        prog="cartgps",
+        description="GPS error correction, gridding and dipole fitting for cart-borne UXO surveys.",
+    )
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+
+    from .simulate import SIMULATIONS
+
+    p = sub.add_parser("simulate", help="write one of the report's simulated surveys as CSV")
+    p.add_argument(
+        "name", choices=SIMULATIONS, metavar="NAME", help=f"one of: {', '.join(SIMULATIONS)}"
+    )
+    p.add_argument(
+        "--sigma2",
+        type=_nonnegative_float,
+        default=None,
+        help="GPS error variance per axis (m², or unit² for idealized paths)",
+    )
+    p.add_argument("--rho", type=float, default=0.0, help="easting-northing error correlation r")
+    p.add_argument("--seed", type=int, default=0, help="random seed")
+    p.add_argument("--out", required=True, help="output CSV; the truth goes beside it")
+    p.add_argument("--overwrite", action="store_true", help="replace existing outputs")
+    p.set_defaults(func=_cmd_simulate)
+
+    p = sub.add_parser("correct", help="correct a survey's positions and write a GeoPackage")
+    p.add_argument("survey", help="survey file (CSV, Geosoft XYZ, NMEA, Geonics R31/R61, GPKG)")
+    p.add_argument("--method", choices=METHODS, default="auto", help="correction method")
+    p.add_argument("--order", type=int, default=None, help="filter order k (default 6)")
+    p.add_argument("--window", choices=WINDOWS, default="rectangular", help="low-pass window")
+    p.add_argument(
+        "--crs", default=None, help="CRS of the output (and of projected input), e.g. EPSG:32616"
+    )
+    for role in ROLES:
+        p.add_argument(
+            f"--{role}-col",
+            dest=f"{role}_col",
+            default=None,
+            metavar="C",
+            help=f"input column holding {role}",
+        )
+    p.add_argument("--out", required=True, help="output GeoPackage (.gpkg)")
+    p.add_argument("--overwrite", action="store_true", help="replace an existing output")
+    p.set_defaults(func=_cmd_correct)
+
+    p = sub.add_parser("study", help="run one of the report's Monte Carlo studies")
+    p.add_argument("name", choices=STUDIES, metavar="STUDY", help=f"one of: {', '.join(STUDIES)}")
+    p.add_argument("--realizations", type=_positive_int, default=100)
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--out", required=True, help="output CSV (tidy table)")
+    p.add_argument("--overwrite", action="store_true", help="replace existing outputs")
+    p.set_defaults(func=_cmd_study)
+    return parser
+
+
+def main(argv=None):
+    """Run the ``cartgps`` command; returns the exit status."""
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return args.func(args)
+    except SurveyError as err:
+        print(f"cartgps {args.command}: error: {err}", file=sys.stderr)
+        return 2
+    except OSError as err:
+        # Unreadable input or unwritable output: the user's to fix, not a bug.
+        where = f"{err.filename}: " if getattr(err, "filename", None) else ""
+        print(f"cartgps {args.command}: error: {where}{err.strerror or err}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())
