@@ -5,7 +5,19 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 DEMO_OUT := demo_output
 
-.PHONY: install test lint format demo bench clean
+# Debian packages the tests use as real clients: GDAL 3.6's ogrinfo and QGIS 3.22 (the LTR
+# Debian ships), run offscreen.
+SYSTEM_PACKAGES := gdal-bin python3-gdal python3-qgis qgis-providers
+
+.PHONY: install system-deps test lint format demo bench clean
+
+system-deps:
+	@missing=$$(for p in $(SYSTEM_PACKAGES); do dpkg -s $$p >/dev/null 2>&1 || echo $$p; done); \
+	if [ -n "$$missing" ]; then \
+		echo "installing Debian packages:" $$missing; \
+		apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq \
+			--no-install-recommends $$missing; \
+	fi
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -15,7 +27,7 @@ $(STAMP): pyproject.toml
 
 install: $(STAMP)
 
-test: install
+test: install system-deps
 	$(BIN)/python -m pytest
 
 lint: install

@@ -13,13 +13,19 @@ import numpy as np
 
 from . import filters
 from .errors import SurveyError
+from .smoother import robust_rts_smooth
 
-__all__ = ["METHODS", "DEFAULT_ORDER", "Correction", "correct"]
+__all__ = ["METHODS", "DEFAULT_ORDER", "HMM_ORDERS", "Correction", "correct", "segment_lowpass"]
 
 #: Correction methods, the CLI's ``--method`` choices. ``auto`` picks the best the data allows.
-METHODS = ("auto", "raw", "lpf", "linear-predictive")
+METHODS = ("auto", "raw", "lpf", "linear-predictive", "hmm", "smoother")
 #: Filter order used when none is given (the report's LPF-6 baseline).
 DEFAULT_ORDER = 6
+#: The report's segment-adaptive orders (section 4.4): LPF-6 on forward motion, LPF-2 elsewhere.
+HMM_ORDERS = {"forward": 6, "stopped": 6, "detour-left": 2, "detour-right": 2, "turn": 2}
+#: Radius of curvature (m) the smoother allows on each motion kind, before scaling by the step.
+#: Forward passes are nearly rigid; turns follow the half circle between passes.
+SMOOTHER_RADIUS = {"forward": 200.0, "stopped": 200.0}
 
 
 @dataclass(eq=False)
@@ -59,9 +65,52 @@ def _resolve(method, survey):
             fix=f"choose one of {', '.join(METHODS)}",
         )
     if method == "auto":
-        # The best method implemented so far; later methods take over here.
-        return "lpf"
+        # The best method the data allows: the motion-guided smoother.
+        return "smoother"
     return method
+
+
+def segment_lowpass(values, segment_id, orders, window="rectangular"):
+    """Low-pass filter each motion segment on its own, with its own order.
+
+    Windows are truncated at segment boundaries (they shrink symmetrically
+    there, as at the ends of the record), so motion of one kind never smears
+    into another.
+
+    Parameters
+    ----------
+    values : array_like
+        Coordinate per fix (m), fixes only, in recorded order.
+    segment_id : array_like of int
+        Segment of each fix; a change of value is a boundary.
+    orders : array_like of int
+        Filter order per fix (constant within a segment).
+    window : str
+        Low-pass window.
+
+    Returns
+    -------
+    numpy.ndarray
+        Filtered coordinate (m).
+
+    Examples
+    --------
+    >>> segment_lowpass([0.0, 1.0, 2.0, 9.0, 9.0, 9.0], [0, 0, 0, 1, 1, 1], [2] * 6)
+    array([0., 1., 2., 9., 9., 9.])
+    """
+    v = np.asarray(values, dtype=float)
+    seg = np.asarray(segment_id)
+    orders = np.asarray(orders, dtype=int)
+    boundaries = np.flatnonzero(seg[1:] != seg[:-1]) + 1
+    # A NaN between segments is a gap for the filter: windows shrink there.
+    spread = np.insert(v, boundaries, np.nan)
+    keep = np.ones(spread.shape[0], bool)
+    keep[boundaries + np.arange(boundaries.size)] = False
+    out = np.full(v.shape, np.nan)
+    for k in np.unique(orders):
+        here = orders == k
+        out[here] = filters.lowpass(spread, int(k), window)[keep][here]
+    return out
 
 
 def _on_fixes(func, survey):
@@ -78,7 +127,7 @@ def _on_fixes(func, survey):
     return east, north
 
 
-def correct(survey, method="auto", *, order=None, window="rectangular"):
+def correct(survey, method="auto", *, order=None, window="rectangular", motion=None):
     """Correct the GPS positions of a survey.
 
     Parameters
@@ -94,11 +143,19 @@ def correct(survey, method="auto", *, order=None, window="rectangular"):
           recorded order, across line changes, skipping rows without a fix;
         * ``linear-predictive``: the report's causal linear predictor of order
           ``order`` (default 6), over the fixes in recorded order;
+        * ``hmm``: the report's adaptive filtering (section 4.4): the cart-motion
+          HMM decodes the motion, then LPF-6 runs on forward segments and
+          LPF-2 on detours and turns, windows truncated at segment boundaries;
+        * ``smoother``: a Kalman/RTS smoother whose dynamics follow the decoded
+          motion (:mod:`processing.smoother`), robust to outliers and gaps;
         * ``auto`` (default): the best method the data allows.
     order : int, optional
         Filter order (number of samples besides the current one).
     window : {"rectangular", "triangular", "hamming"}
-        Low-pass window (``lpf`` only).
+        Low-pass window (``lpf`` and ``hmm``).
+    motion : dict, optional
+        Parameters of :class:`processing.motion.CartMotionHMM` (``hmm`` and
+        ``smoother``), e.g. ``{"step": 0.05, "pass_spacing": 0.5}``.
 
     Returns
     -------
@@ -133,4 +190,64 @@ def correct(survey, method="auto", *, order=None, window="rectangular"):
         k = DEFAULT_ORDER if order is None else order
         east, north = _on_fixes(lambda v: filters.linear_predictive(v, k), survey)
         params.update(order=k)
+    elif resolved in ("hmm", "smoother"):
+        return _motion_guided(survey, resolved, params, window=window, motion=motion)
     return Correction(east, north, resolved, params)
+
+
+def _fit_motion(survey, motion):
+    from .motion import CartMotionHMM
+
+    model = CartMotionHMM(**(motion or {}))
+    return model.fit(survey.easting, survey.northing)
+
+
+def _segment_ids(model, n):
+    seg = np.full(n, -1, dtype=np.int64)
+    for i, row in enumerate(model.segments_.itertuples(index=False)):
+        seg[row.start : row.stop] = i
+    return seg
+
+
+def _motion_guided(survey, method, params, *, window, motion):
+    """The ``hmm`` and ``smoother`` methods: decode the motion, then filter by segment."""
+    model = _fit_motion(survey, motion)
+    n = len(survey)
+    ok = survey.has_fix
+    states = np.asarray(model.states_, dtype=object)
+    seg = _segment_ids(model, n)
+    east = np.full(n, np.nan)
+    north = np.full(n, np.nan)
+    if method == "hmm":
+        orders = np.array([HMM_ORDERS.get(k, 2) for k in states[ok]])
+        east[ok] = segment_lowpass(survey.easting[ok], seg[ok], orders, window)
+        north[ok] = segment_lowpass(survey.northing[ok], seg[ok], orders, window)
+        params.update(orders=HMM_ORDERS, window=window)
+    else:
+        q, reset = _smoother_dynamics(states[ok], seg[ok], model)
+        sigma = float(model.sigma_)
+        east[ok] = robust_rts_smooth(survey.easting[ok], sigma=sigma, process=q, reset=reset)
+        north[ok] = robust_rts_smooth(survey.northing[ok], sigma=sigma, process=q, reset=reset)
+        params.update(sigma=sigma, radius=SMOOTHER_RADIUS)
+    params.update(
+        step=float(model.step_), azimuth=float(model.azimuth_), sigma_motion=float(model.sigma_)
+    )
+    return Correction(east, north, method, params, motion_state=states, segment_id=seg)
+
+
+def _smoother_dynamics(states, seg, model):
+    """Process noise per step and velocity resets at segment hand-overs.
+
+    A path of radius R sampled every ``step`` metres turns its velocity by
+    step²/R per sample: that acceleration, squared, is the process variance.
+    """
+    step = float(model.step_)
+    turn_radius = float(model.pass_spacing) / 2
+    radius = np.array([SMOOTHER_RADIUS.get(k, turn_radius) for k in states], dtype=float)
+    q = (step**2 / radius) ** 2
+    # the step into fix i may be as free as the freer of its two ends
+    q[1:] = np.maximum(q[1:], q[:-1])
+    reset = np.zeros(len(states))
+    change = np.flatnonzero(seg[1:] != seg[:-1]) + 1
+    reset[change] = (2 * step) ** 2
+    return q, reset

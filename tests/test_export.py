@@ -86,3 +86,21 @@ def test_interrupted_write_leaves_old_file(small_survey, tmp_path, monkeypatch):
         write_geopackage(out, small_survey, correct(small_survey, "lpf"), overwrite=True)
     assert out.read_bytes() == before
     assert not list(tmp_path.glob(".*partial*"))
+
+
+def test_debian_gdal_36_reads_it_without_warnings(small_survey, tmp_path):
+    """QGIS 3.22 LTR runs on Debian's GDAL 3.6, which warns on GeoPackage 1.4 files."""
+    import subprocess
+
+    out = write_geopackage(tmp_path / "s.gpkg", small_survey, correct(small_survey, "lpf"))
+    version = subprocess.run(
+        ["/usr/bin/ogrinfo", "--version"], capture_output=True, text=True, check=True
+    ).stdout
+    assert version.startswith("GDAL 3.6"), version
+    run = subprocess.run(
+        ["/usr/bin/ogrinfo", "-al", "-so", str(out)], capture_output=True, text=True, check=True
+    )
+    text = run.stdout + run.stderr
+    assert "using driver `GPKG' successful" in text
+    assert "Feature Count: 40" in text
+    assert "Warning" not in text and "partially supported" not in text, text
