@@ -40,7 +40,7 @@ format: install
 
 demo: install
 	mkdir -p $(DEMO_OUT)
-	$(BIN)/cartgps correct example_surveys/realistic_survey.csv --overwrite \
+	$(BIN)/cartgps correct example_surveys/realistic_survey.csv --crs EPSG:32616 --overwrite \
 		--out $(DEMO_OUT)/realistic_survey.gpkg
 	@echo "Open $(DEMO_OUT)/realistic_survey.gpkg in QGIS."
 

@@ -191,7 +191,15 @@ def correct(survey, method="auto", *, order=None, window="rectangular", motion=N
         east, north = _on_fixes(lambda v: filters.linear_predictive(v, k), survey)
         params.update(order=k)
     elif resolved in ("hmm", "smoother"):
-        return _motion_guided(survey, resolved, params, window=window, motion=motion)
+        try:
+            return _motion_guided(survey, resolved, params, window=window, motion=motion)
+        except SurveyError as err:
+            if method != "auto":
+                raise
+            # Too few consecutive fixes for a motion model: auto falls back to the baseline.
+            fallback = correct(survey, "lpf", order=order, window=window)
+            fallback.parameters.update(requested_method="auto", fallback_reason=str(err))
+            return fallback
     return Correction(east, north, resolved, params)
 
 

@@ -9,7 +9,6 @@ studies use to filter many realizations at once. NaN marks a missing value.
 from __future__ import annotations
 
 import numpy as np
-from scipy import ndimage, signal
 
 from .errors import SurveyError
 
@@ -53,6 +52,8 @@ def window_taps(order, window="rectangular"):
     >>> window_taps(2, "triangular")
     array([0.25, 0.5 , 0.25])
     """
+    from scipy import signal  # imported here: it costs half a second at start-up
+
     order = _check_order(order, even=True)
     n = order + 1
     if window == "rectangular":
@@ -114,6 +115,8 @@ def lowpass(values, order=6, window="rectangular"):
     >>> lowpass([0.0, 1.0, 5.0, 3.0, 4.0], order=2)
     array([0., 2., 3., 4., 4.])
     """
+    from scipy import ndimage
+
     order = _check_order(order, even=True)
     window_taps(0, window)  # validates the window name
     x = np.asarray(values, dtype=float)

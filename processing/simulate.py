@@ -237,8 +237,9 @@ def idealized_path(name, n=500, step=1.0):
       ``step / (2 sin(θ / (2 (n - 1))))`` for total turning θ, i.e. 499/θ to within
       a relative 1e-5 (see :func:`idealized_curvature`).
     * ``"sine-1"`` ... ``"sine-5"``: ``northing = A sin(2π c easting / X)`` with
-      ``A = SINE_AMPLITUDE * (n - 1) * step`` (20 units for 500 fixes) and c cycles, sampled at equal chord length;
-      X is chosen so that the last fix ends the last cycle.
+      ``A = SINE_AMPLITUDE * (n - 1) * step`` (20 units for 500 fixes) and c cycles,
+      sampled at equal chord length; X is chosen so that the last fix ends the last
+      cycle.
 
     Parameters
     ----------
@@ -544,8 +545,10 @@ def antenna_offset(roll, pitch, heading, antenna_height=1.0):
     (-0.1736, 0.0)
     """
     antenna_height = _check_number("antenna_height", antenna_height, low=0)
-    angles = np.stack(np.broadcast_arrays(*(np.atleast_1d(np.asarray(a, float)) for a in (
-        heading, pitch, roll))), axis=-1)
+    yaw, pitch, roll = np.broadcast_arrays(
+        *(np.atleast_1d(np.asarray(a, dtype=float)) for a in (heading, pitch, roll))
+    )
+    angles = np.stack([yaw, pitch, roll], axis=-1)
     ned = Rotation.from_euler("ZYX", angles, degrees=True).apply([0.0, 0.0, -antenna_height])
     ned = np.atleast_2d(ned)
     return ned[:, 1], ned[:, 0], -ned[:, 2]
