@@ -1,0 +1,374 @@
+"""The cart-motion HMM against independent references.
+
+* hmmlearn's Viterbi and forward-backward (C++ ``_hmmc``), fed our log-emissions through a
+  ``BaseHMM`` subclass whose ``_compute_log_likelihood`` looks them up by observation index,
+  so both libraries decode exactly the same model;
+* brute-force enumeration of every state sequence for tiny models;
+* the simulator's truth labels, rotation and scale invariance, and the real EM31 track.
+"""
+
+import itertools
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+from hmmlearn.base import BaseHMM
+
+from processing.errors import SurveyError, TooFewFixesError, ValueRangeError
+from processing.motion import MOTION_KINDS, NO_FIX, CartMotionHMM, forward_backward, viterbi
+from processing.simulate import realistic_survey
+
+EM31 = Path(__file__).resolve().parents[2] / "shared/real_surveys/geonics_em31_sea_ice/041118A.R31"
+ARTIFACTS = Path(__file__).resolve().parents[1] / "artifacts"
+
+
+# --------------------------------------------------------------------------- references
+class TableHMM(BaseHMM):
+    """hmmlearn model whose emission log-likelihoods are a given table, row X[t, 0] at time t."""
+
+    def __init__(self, table):
+        super().__init__(n_components=table.shape[1], implementation="log")
+        self.table = table
+
+    def _compute_log_likelihood(self, X):
+        return self.table[X[:, 0].astype(int)]
+
+
+def random_hmm(seed, n_states, n_obs, impossible):
+    """A normalised random HMM; ``impossible`` is the fraction of transitions set to zero."""
+    rng = np.random.default_rng(seed)
+    start = rng.dirichlet(np.ones(n_states))
+    trans = rng.dirichlet(np.ones(n_states), size=n_states)
+    if impossible:
+        trans[rng.random((n_states, n_states)) < impossible] = 0.0
+        trans[np.arange(n_states), rng.permutation(n_states)] += 0.5  # every row keeps an exit
+        start[rng.random(n_states) < impossible] = 0.0
+        start[rng.integers(n_states)] += 0.5
+        trans /= trans.sum(axis=1, keepdims=True)
+        start /= start.sum()
+    log_emission = rng.normal(scale=2.0, size=(n_obs, n_states))
+    with np.errstate(divide="ignore"):
+        return start, trans, np.log(start), np.log(trans), log_emission
+
+
+def reference(start, trans, log_emission):
+    model = TableHMM(log_emission)
+    model.startprob_ = start
+    model.transmat_ = trans
+    return model, np.arange(len(log_emission))[:, None]
+
+
+def path_log_prob(path, log_start, log_trans, log_emission):
+    t = np.arange(len(path))
+    return log_start[path[0]] + log_trans[path[:-1], path[1:]].sum() + log_emission[t, path].sum()
+
+
+def brute_force(log_start, log_trans, log_emission):
+    """Every state sequence: the best one, its log-prob, the log-likelihood and marginals."""
+    n_obs, n_states = log_emission.shape
+    seqs = np.array(list(itertools.product(range(n_states), repeat=n_obs)))
+    scores = np.array([path_log_prob(s, log_start, log_trans, log_emission) for s in seqs])
+    total = np.logaddexp.reduce(scores)
+    weights = np.exp(scores - total)
+    marginal = np.zeros((n_obs, n_states))
+    for t in range(n_obs):
+        np.add.at(marginal[t], seqs[:, t], weights)
+    return seqs[np.argmax(scores)], scores.max(), total, marginal
+
+
+CASES = [
+    (seed, n_states, n_obs, impossible)
+    for seed, (n_states, n_obs) in enumerate([(2, 50), (5, 500), (12, 300), (25, 200), (40, 500)])
+    for impossible in (0.0, 0.9)
+]
+
+
+# --------------------------------------------------------------------------- algorithms
+@pytest.mark.parametrize(("seed", "n_states", "n_obs", "impossible"), CASES)
+def test_viterbi_matches_hmmlearn(seed, n_states, n_obs, impossible):
+    start, trans, log_start, log_trans, log_em = random_hmm(seed, n_states, n_obs, impossible)
+    path, log_prob = viterbi(log_start, log_trans, log_em)
+    model, x = reference(start, trans, log_em)
+    ref_log_prob, ref_path = model.decode(x, algorithm="viterbi")
+    # Continuous random emissions leave no ties, so the paths must agree exactly; the
+    # log-probs differ only by summation order (1e-8 relative is ~1e5 ulps of slack).
+    assert log_prob == pytest.approx(ref_log_prob, rel=1e-8)
+    np.testing.assert_array_equal(path, ref_path)
+    assert path_log_prob(path, log_start, log_trans, log_em) == pytest.approx(log_prob, rel=1e-12)
+
+
+@pytest.mark.parametrize(("seed", "n_states", "n_obs", "impossible"), CASES)
+def test_forward_backward_matches_hmmlearn(seed, n_states, n_obs, impossible):
+    start, trans, log_start, log_trans, log_em = random_hmm(seed, n_states, n_obs, impossible)
+    log_likelihood, posterior = forward_backward(log_start, log_trans, log_em)
+    model, x = reference(start, trans, log_em)
+    ref_ll, ref_post = model.score_samples(x)
+    assert log_likelihood == pytest.approx(ref_ll, rel=1e-8)
+    np.testing.assert_allclose(posterior.sum(axis=1), 1.0, atol=1e-9)
+    np.testing.assert_allclose(posterior, ref_post, atol=1e-8)
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_tiny_models_against_brute_force(seed):
+    _, _, log_start, log_trans, log_em = random_hmm(seed, 3, 6, 0.3 * seed)
+    best, best_score, total, marginal = brute_force(log_start, log_trans, log_em)
+    path, log_prob = viterbi(log_start, log_trans, log_em)
+    np.testing.assert_array_equal(path, best)
+    assert log_prob == pytest.approx(best_score, rel=1e-12)
+    log_likelihood, posterior = forward_backward(log_start, log_trans, log_em)
+    assert log_likelihood == pytest.approx(total, rel=1e-12)
+    np.testing.assert_allclose(posterior, marginal, atol=1e-12)
+
+
+def test_viterbi_sparse_long_chain_and_ties():
+    # A left-to-right chain of 130 states: in-degree 2, and the only path that fits walks it.
+    n = 130
+    log_trans = np.full((n, n), -np.inf)
+    log_trans[np.arange(n), np.arange(n)] = np.log(0.5)
+    log_trans[np.arange(n - 1), np.arange(1, n)] = np.log(0.5)
+    log_trans[n - 1, n - 1] = 0.0
+    log_em = np.full((n, n), -50.0)
+    log_em[np.arange(n), np.arange(n)] = 0.0
+    log_start = np.full(n, -np.inf)
+    log_start[0] = 0.0
+    path, log_prob = viterbi(log_start, log_trans, log_em)
+    np.testing.assert_array_equal(path, np.arange(n))
+    assert log_prob == pytest.approx((n - 1) * np.log(0.5))
+    # Ties: everything equal, so the lowest index wins everywhere.
+    path, _ = viterbi(np.zeros(4), np.zeros((4, 4)), np.zeros((7, 4)))
+    np.testing.assert_array_equal(path, 0)
+    # Impossible observations: -inf, not an exception.
+    _, log_prob = viterbi(np.zeros(2), np.zeros((2, 2)), np.full((3, 2), -np.inf))
+    assert log_prob == -np.inf
+
+
+@pytest.mark.parametrize(
+    ("args", "error", "match"),
+    [
+        ((np.zeros(3), np.zeros((3, 2)), np.zeros((5, 3))), SurveyError, r"shape \(3, 3\)"),
+        ((np.zeros(3), np.zeros((3, 3)), np.zeros((5, 2))), SurveyError, r"log_emission"),
+        ((np.zeros(3), np.zeros((3, 3)), np.zeros((0, 3))), SurveyError, r"T >= 1"),
+        ((np.zeros((3, 1)), np.zeros((3, 3)), np.zeros((5, 3))), SurveyError, r"1-D"),
+        ((np.zeros(2), [[0, np.nan], [0, 0]], np.zeros((5, 2))), ValueRangeError, r"NaN.*-inf"),
+        ((np.zeros(2), np.zeros((2, 2)), [[np.inf, 0]]), ValueRangeError, r"\+inf"),
+        ((["a", "b"], np.zeros((2, 2)), np.zeros((1, 2))), SurveyError, r"array of numbers"),
+    ],
+)
+def test_bad_model_input(args, error, match):
+    for func in (viterbi, forward_backward):
+        with pytest.raises(error, match=match) as info:
+            func(*args)
+        assert info.value.fix  # every error says what to do
+
+
+NO_JIT_SCRIPT = """
+import json, numpy as np
+from processing.motion import CartMotionHMM, forward_backward, viterbi
+rng = np.random.default_rng(3)
+ls, lt, le = rng.normal(size=4), rng.normal(size=(4, 4)), rng.normal(size=(9, 4))
+lt[0, 1] = -np.inf
+path, lp = viterbi(ls, lt, le)
+ll, post = forward_backward(ls, lt, le)
+east = np.r_[0.05 * np.arange(30), np.full(6, 1.45), 1.45 + 0.05 * np.arange(1, 20)]
+hmm = CartMotionHMM().fit(east, 0.001 * np.sin(np.arange(east.size)))
+print(json.dumps({"path": path.tolist(), "lp": lp, "ll": ll, "post": post.tolist(),
+                  "states": hmm.states_.tolist(), "hmm_ll": hmm.log_likelihood_}))
+"""
+
+
+def test_kernels_run_without_jit():
+    env = dict(os.environ, NUMBA_DISABLE_JIT="1")
+    out = subprocess.run(
+        [sys.executable, "-c", NO_JIT_SCRIPT], env=env, capture_output=True, text=True, check=True
+    )
+    plain = json.loads(out.stdout)
+    jitted = json.loads(
+        subprocess.run(
+            [sys.executable, "-c", NO_JIT_SCRIPT],
+            env={k: v for k, v in os.environ.items() if k != "NUMBA_DISABLE_JIT"},
+            capture_output=True,
+            text=True,
+            check=True,
+        ).stdout
+    )
+    assert plain["path"] == jitted["path"]
+    assert plain["states"] == jitted["states"]
+    assert "stopped" in plain["states"]
+    for key in ("lp", "ll", "hmm_ll"):
+        assert plain[key] == pytest.approx(jitted[key], rel=1e-12)
+    np.testing.assert_allclose(plain["post"], jitted["post"], atol=1e-12)
+
+
+# --------------------------------------------------------------------------- cart model
+def fit_sim(sigma2, seed, **params):
+    sim = realistic_survey(sigma2=sigma2, seed=seed)
+    hmm = CartMotionHMM(**params).fit(sim.data["easting"], sim.data["northing"])
+    return hmm, sim.truth["true_state"].to_numpy()
+
+
+# Measured agreement with the simulator's labels, seeds 0-4, detour_states=7:
+# sigma2 = 1e-6: 0.989 on every seed; 1e-5: 0.989-0.990; 1e-4: 0.986-0.990; 1e-3: 0.875-0.881.
+# (The report's five sub-states: 0.861-0.963 at 1e-6, 0.986-0.990 at 1e-4.)
+# The thresholds leave about two points of margin.
+@pytest.mark.parametrize(("sigma2", "threshold"), [(1e-6, 0.965), (1e-4, 0.96)])
+@pytest.mark.parametrize("seed", [0, 3])
+def test_realistic_survey_labels(sigma2, threshold, seed):
+    # Seven detour sub-states: the simulated cart's tilt over the bumps moves the antenna
+    # sideways by a few cm, which the report's five sub-states (7 cm reach) take for
+    # detours at low noise (report section 4.4); three away sub-states reach 10.6 cm.
+    hmm, truth = fit_sim(sigma2, seed, detour_states=7)
+    assert set(hmm.states_) <= set(MOTION_KINDS)
+    assert np.mean(hmm.states_ == truth) >= threshold
+    for kind in ("forward", "turn", "detour-left", "detour-right"):
+        assert np.mean(hmm.states_[truth == kind] == kind) >= 0.75, kind
+
+
+def test_longer_detours_resist_tilt():
+    # The report's hypothesis (section 4.4): detours forced farther from the line stop the
+    # tilt perturbations being taken for detours. Measured false detours, sigma2 = 1e-6,
+    # seed 0: 54 fixes with 5 sub-states, 0 with 7.
+    false = {}
+    for n in (5, 7):
+        hmm, truth = fit_sim(1e-6, 0, detour_states=n)
+        false[n] = np.sum((truth == "forward") & np.char.startswith(hmm.states_, "detour"))
+    assert false[7] < 10 < false[5]
+
+
+def test_rotation_and_scale_invariance():
+    sim = realistic_survey(sigma2=1e-4, seed=1)
+    east, north = sim.data["easting"].to_numpy(), sim.data["northing"].to_numpy()
+    base = CartMotionHMM(detour_states=7).fit(east, north)
+    turn = np.radians(60.0)  # anticlockwise: passes along 90 degrees turn to 30 degrees
+    c, s = np.cos(turn), np.sin(turn)
+    rotated = CartMotionHMM(detour_states=7).fit(c * east - s * north + 7.0, s * east + c * north)
+    assert base.azimuth_ == pytest.approx(90.0, abs=1.0)
+    assert rotated.azimuth_ == pytest.approx(30.0, abs=1.0)
+    np.testing.assert_array_equal(rotated.states_, base.states_)
+    # Three times larger (15 cm steps, 1.5 m passes): the step comes from the data.
+    scaled = CartMotionHMM(detour_states=7, pass_spacing=1.5).fit(3 * east, 3 * north)
+    assert scaled.step_from_data_ and scaled.step_ == pytest.approx(0.15, rel=0.05)
+    assert np.mean(scaled.states_ == base.states_) >= 0.97
+
+
+def test_estimator_conventions():
+    hmm = CartMotionHMM()
+    with pytest.raises(AttributeError, match="call fit"):
+        _ = hmm.states_
+    assert hmm.get_params()["detour_states"] == 5
+    sim = realistic_survey(sigma2=1e-5, seed=2)
+    east, north = sim.data["easting"].to_numpy(), sim.data["northing"].to_numpy()
+    assert hmm.fit(east, north) is hmm
+    n = east.size
+    assert hmm.states_.shape == hmm.direction_.shape == hmm.state_index_.shape == (n,)
+    assert hmm.n_states_ == 2 * (1 + 2 * 5 + 2 * 16 + 1) == len(hmm.expected_steps_)
+    assert hmm.turn_states_ == 16 and hmm.step_ == 0.05 and not hmm.step_from_data_
+    assert hmm.sigma_ == pytest.approx(np.sqrt(1e-5), rel=0.35)
+    np.testing.assert_allclose(hmm.posterior_.sum(axis=1), 1.0, atol=1e-9)
+    assert list(hmm.posterior_.columns) == list(MOTION_KINDS)
+    # posterior and Viterbi agree on the kind of nearly every fix
+    assert np.mean(hmm.posterior_.idxmax(axis=1).to_numpy() == hmm.states_) > 0.95
+    seg = hmm.segments_
+    assert seg["start"].iloc[0] == 0 and seg["stop"].iloc[-1] == n
+    np.testing.assert_array_equal(seg["start"].iloc[1:], seg["stop"].iloc[:-1])
+    for row in seg.itertuples():
+        assert set(hmm.states_[row.start : row.stop]) == {row.kind}
+        assert set(hmm.direction_[row.start : row.stop]) == {row.direction}
+    # forward steps of the model point along +-azimuth, one step long
+    fwd = hmm.expected_steps_[hmm.state_kinds_ == "forward"]
+    np.testing.assert_allclose(np.hypot(*fwd.T), 0.05)
+    az = np.degrees(np.arctan2(fwd[:, 0], fwd[:, 1])) % 360
+    np.testing.assert_allclose(np.sort(az), np.sort([hmm.azimuth_, hmm.azimuth_ + 180]))
+
+
+def test_lengths_and_gaps_split_chains():
+    sim = realistic_survey(sigma2=1e-5, seed=4)
+    east, north = sim.data["easting"].to_numpy(), sim.data["northing"].to_numpy()
+    fixed = {"sigma": 0.004, "azimuth": 90.0}  # so that every piece sees the same model
+    cuts = [0, 150, 151, 400, east.size]
+    whole = CartMotionHMM(**fixed).fit(east, north, lengths=np.diff(cuts))
+    pieces = [(a, b) for a, b in itertools.pairwise(cuts) if b - a > 1]  # 150:151 is one fix
+    parts = [CartMotionHMM(**fixed).fit(east[a:b], north[a:b]) for a, b in pieces]
+    keep = np.r_[0:150, 151 : east.size]
+    np.testing.assert_array_equal(whole.states_[keep], np.concatenate([p.states_ for p in parts]))
+    np.testing.assert_array_equal(
+        whole.direction_[keep], np.concatenate([p.direction_ for p in parts])
+    )
+    assert whole.log_likelihood_ == pytest.approx(sum(p.log_likelihood_ for p in parts))
+    assert (whole.states_[150], whole.direction_[150], whole.state_index_[150]) == (
+        "forward",
+        0,
+        -1,
+    )
+    assert np.isnan(whole.posterior_.iloc[150]).all()  # a chain of one fix has no step
+    # NaN rows: labelled no-fix, direction 0, and the chains on either side are independent.
+    gap_e, gap_n = east.copy(), north.copy()
+    gap_e[[150, 151]] = np.nan
+    gap_n[[151]] = np.nan
+    gapped = CartMotionHMM(**fixed).fit(gap_e, gap_n)
+    ref = CartMotionHMM(**fixed).fit(east, north, lengths=[150, 2, east.size - 152])
+    assert list(gapped.states_[150:152]) == [NO_FIX, NO_FIX]
+    np.testing.assert_array_equal(gapped.direction_[150:152], 0)
+    np.testing.assert_array_equal(gapped.states_[:150], ref.states_[:150])
+    np.testing.assert_array_equal(gapped.states_[152:], ref.states_[152:])
+    assert gapped.posterior_.iloc[150:152].isna().all().all()
+    assert NO_FIX in set(gapped.segments_["kind"])
+
+
+def test_bad_estimator_input():
+    good = np.arange(10) * 0.05
+    with pytest.raises(ValueRangeError, match="row 3.*NaN"):
+        CartMotionHMM().fit(np.r_[good[:3], np.inf, good[4:]], good)
+    with pytest.raises(SurveyError, match="equal length"):
+        CartMotionHMM().fit(good, good[:5])
+    with pytest.raises(SurveyError, match="add up"):
+        CartMotionHMM().fit(good, good, lengths=[4, 4])
+    with pytest.raises(TooFewFixesError):
+        CartMotionHMM().fit([1.0, np.nan, 2.0], [1.0, np.nan, 2.0])
+    with pytest.raises(SurveyError, match="odd"):
+        CartMotionHMM(detour_states=4).fit(good, good)
+    with pytest.raises(SurveyError, match="between 0 and 1"):
+        CartMotionHMM(p_stay=1.0).fit(good, good)
+    with pytest.raises(SurveyError, match="detour_states above"):
+        CartMotionHMM(detour_offset=1.0).fit(good, good)
+
+
+def test_real_em31_track():
+    readers = pytest.importorskip("processing.readers")
+    survey = readers.read_survey(EM31)
+    east = survey.fixes["easting"].to_numpy()
+    north = survey.fixes["northing"].to_numpy()
+    # Towed at ~1.2 m per 1 Hz fix: the step comes from the data; turns are wide.
+    hmm = CartMotionHMM(step=None, pass_spacing=20.0).fit(east, north)
+    assert hmm.step_from_data_ and 0.8 < hmm.step_ < 1.6
+    moved = np.hypot(np.diff(east), np.diff(north))
+    still = np.r_[moved < 0.05, False]
+    assert 0.15 < still.mean() < 0.5  # the sled stood still for a quarter of the record
+    assert np.mean(hmm.states_[still] == "stopped") > 0.95
+    assert np.mean(hmm.states_[np.r_[moved > 0.5, False]] == "stopped") < 0.01
+    assert (hmm.segments_["kind"] == "turn").sum() >= 1
+    assert np.isin(hmm.states_, ("forward", "stopped")).mean() > 0.7
+    _plot_segments(east, north, hmm, ARTIFACTS / "em31_segments.png")
+
+
+def _plot_segments(east, north, hmm, path):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    path.parent.mkdir(exist_ok=True)
+    fig, ax = plt.subplots(figsize=(6, 9))
+    ax.plot(east - east[0], north - north[0], color="0.8", lw=0.5, zorder=0)
+    for kind in MOTION_KINDS:
+        here = hmm.states_ == kind
+        ax.scatter(east[here] - east[0], north[here] - north[0], s=4, label=kind)
+    ax.set(aspect="equal", xlabel="easting - start (m)", ylabel="northing - start (m)")
+    ax.set_title("EM31 sea-ice track: decoded cart motion")
+    ax.legend(markerscale=3)
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    assert path.stat().st_size > 10_000
