@@ -1,0 +1,165 @@
+"""Dipole forward models against harmonica, and the time of one multi-start fit.
+
+Run: ``.venv/bin/python benchmarks/bench_dipole.py``
+
+1. Total-field anomaly of one dipole on 200,000 points: harmonica's
+   ``dipole_magnetic(field="b")`` (numba, serial and parallel) projected on the
+   main-field direction, which is what a total-field magnetometer needs, against
+   ``processing.dipole.mag_anomaly`` (one fused numba kernel). Same inputs, same
+   run; the numbers are checked to agree before timing.
+2. One 10-start EMI fit and one 10-start magnetic fit on a typical anomaly patch
+   (5 passes 0.5 m apart, 0.05 m samples over 4 m: 400 points, mild noise).
+
+Times are the median of several repeats after a warm-up call (JIT compilation
+excluded); the machine may be shared, so the median is the figure to quote.
+"""
+
+import statistics
+import time
+
+import numpy as np
+
+from processing import dipole
+
+N_POINTS = 200_000
+FIELD = dict(field_inclination=65.0, field_declination=-4.0)
+
+
+def timed(function, repeats):
+    function()  # warm-up: JIT compilation and caches
+    times = []
+    for _ in range(repeats):
+        start = time.perf_counter()
+        function()
+        times.append(time.perf_counter() - start)
+    return statistics.median(times), min(times)
+
+
+def forward_benchmark(repeats=30):
+    import harmonica as hm
+
+    rng = np.random.default_rng(0)
+    east = rng.uniform(-10, 10, N_POINTS)
+    north = rng.uniform(-10, 10, N_POINTS)
+    up = np.full(N_POINTS, 0.3)
+    target = dict(target_easting=0.3, target_northing=-0.2, depth=0.8)
+    moment = (0.2, 0.5, -0.6)
+    inc, dec = np.radians(FIELD["field_inclination"]), np.radians(FIELD["field_declination"])
+    direction = (np.cos(inc) * np.sin(dec), np.cos(inc) * np.cos(dec), -np.sin(inc))
+
+    def harmonica_total(parallel):
+        b_e, b_n, b_u = hm.dipole_magnetic(
+            (east, north, up),
+            ([target["target_easting"]], [target["target_northing"]], [-target["depth"]]),
+            tuple([m] for m in moment),
+            field="b",
+            parallel=parallel,
+        )
+        return direction[0] * b_e + direction[1] * b_n + direction[2] * b_u
+
+    def ours():
+        return dipole.mag_anomaly(east, north, up, moment=moment, **target, **FIELD)
+
+    flat = (east, north, up)
+    args = (target["target_easting"], target["target_northing"], -target["depth"])
+    args = args + tuple(moment) + tuple(direction)
+    out = np.empty(N_POINTS)
+
+    def ours_serial_kernel():
+        dipole._mag_forward_serial(*flat, *args, out)
+        return out
+
+    reference = harmonica_total(True)
+    np.testing.assert_allclose(ours(), reference, rtol=1e-7, atol=1e-7 * np.abs(reference).max())
+
+    results = {
+        "harmonica serial (b + projection)": timed(lambda: harmonica_total(False), repeats),
+        "harmonica parallel (b + projection)": timed(lambda: harmonica_total(True), repeats),
+        "cartgps mag_anomaly (fused, parallel)": timed(ours, repeats),
+        "cartgps fused kernel, serial": timed(ours_serial_kernel, repeats),
+    }
+    emi = timed(
+        lambda: dipole.emi_response(
+            east, north, up, m1=10.0, m2=30.0, inclination=60.0, azimuth=20.0, **target
+        ),
+        repeats,
+    )
+    print(f"Forward model, one dipole, {N_POINTS:,} points (median / best of {repeats})")
+    for name, (median, best) in results.items():
+        print(f"  {name:40s} {median * 1e3:8.2f} ms  {best * 1e3:8.2f} ms")
+    print(
+        f"  {'cartgps emi_response (parallel)':40s} {emi[0] * 1e3:8.2f} ms  {emi[1] * 1e3:8.2f} ms"
+    )
+    ours_median = results["cartgps mag_anomaly (fused, parallel)"][0]
+    serial = results["harmonica serial (b + projection)"][0]
+    parallel = results["harmonica parallel (b + projection)"][0]
+    fastest = min(serial, parallel)
+    print(f"  speed-up vs harmonica serial:   {serial / ours_median:6.1f}x")
+    print(f"  speed-up vs harmonica parallel: {parallel / ours_median:6.1f}x")
+    print(f"  speed-up vs harmonica's faster mode: {fastest / ours_median:6.1f}x (goal >= 5x)")
+    print(f"  ours: {N_POINTS / ours_median / 1e6:.0f} million points/s")
+
+
+def patch():
+    """A typical anomaly patch: 5 passes 0.5 m apart, 0.05 m samples over 4 m."""
+    east, north = np.meshgrid(np.arange(-1.0, 1.01, 0.5), np.arange(-2.0, 1.96, 0.05))
+    return east, north
+
+
+def fit_benchmark(repeats=10):
+    east, north = patch()
+    rng = np.random.default_rng(1)
+    emi_clean = dipole.emi_response(
+        east,
+        north,
+        0.4,
+        target_easting=0.1,
+        target_northing=0.05,
+        depth=0.6,
+        m1=5.0,
+        m2=25.0,
+        inclination=60.0,
+        azimuth=120.0,
+    )
+    emi_data = emi_clean + rng.normal(scale=0.005 * emi_clean.max(), size=emi_clean.shape)
+    mag_clean = dipole.mag_anomaly(
+        east,
+        north,
+        0.3,
+        target_easting=0.1,
+        target_northing=0.05,
+        depth=0.6,
+        moment=(0.2, 0.5, -0.6),
+        **FIELD,
+    )
+    mag_data = mag_clean + rng.normal(scale=0.5, size=mag_clean.shape)
+    emi = timed(lambda: dipole.fit_emi(east, north, 0.4, emi_data, n_starts=10), repeats)
+    mag = timed(lambda: dipole.fit_mag(east, north, 0.3, mag_data, n_starts=10, **FIELD), repeats)
+    two = emi_clean + dipole.emi_response(
+        east,
+        north,
+        0.4,
+        target_easting=0.4,
+        target_northing=0.6,
+        depth=0.7,
+        m1=20.0,
+        m2=80.0,
+        inclination=90.0,
+        azimuth=0.0,
+    )
+    two = two + rng.normal(scale=0.005 * two.max(), size=two.shape)
+    multi = timed(lambda: dipole.fit_multi("emi", east, north, 0.4, two, max_dipoles=3), 3)
+    fit = dipole.fit_emi(east, north, 0.4, emi_data, n_starts=10)
+    print(f"\nFits on a {east.size}-point patch (median / best; goal well under 100 ms)")
+    rows = [
+        (f"fit_emi, 10 random starts ({fit.n_starts} in all)", emi),
+        ("fit_mag, 10 random starts", mag),
+        ("fit_multi emi, 1 to 3 dipoles", multi),
+    ]
+    for name, (median, best) in rows:
+        print(f"  {name:38s} {median * 1e3:8.1f} ms  {best * 1e3:8.1f} ms")
+
+
+if __name__ == "__main__":
+    forward_benchmark()
+    fit_benchmark()
