@@ -21,7 +21,7 @@ from .survey import ROLES
 
 __all__ = ["main", "build_parser"]
 
-STUDIES = ("gps-filters",)
+STUDIES = ("gps-filters", "motion")
 
 
 def _positive_int(text):
@@ -113,13 +113,29 @@ def _cmd_correct(args):
 
 
 def _cmd_study(args):
-    from .studies import gps_filter_study
+    import pandas as pd
+
+    from . import studies
 
     out = _check_new_output(args.out, args.overwrite)
+    stem, folder = out.stem, out.parent
+    sidecars = {
+        "gps-filters": [f"{stem}_by_measurement.csv", f"{stem}_best_order.csv"],
+        "motion": [f"{stem}_realizations.csv"],
+    }[args.name]
+    for name in sidecars:
+        _check_new_output(folder / name, args.overwrite)
     if args.name == "gps-filters":
-        study = gps_filter_study(realizations=args.realizations, seed=args.seed)
-        study.to_csv(out)
-    print(f"wrote {out}")
+        study = studies.gps_filter_study(realizations=args.realizations, seed=args.seed)
+        findings = studies.check_report_findings(study)
+        report = findings[["finding", "holds"]]
+    else:
+        study = studies.motion_study(realizations=args.realizations, seed=args.seed)
+        report = study.crossover()
+    written = study.to_csv(out)
+    with pd.option_context("display.width", 120, "display.max_columns", 20):
+        print(report.to_string(index=False))
+    print("wrote " + ", ".join(str(p) for p in written))
     return 0
 
 

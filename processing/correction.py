@@ -13,7 +13,7 @@ import numpy as np
 
 from . import filters
 from .errors import SurveyError
-from .smoother import robust_rts_smooth
+from .smoother import adaptive_track_smooth
 
 __all__ = ["METHODS", "DEFAULT_ORDER", "HMM_ORDERS", "Correction", "correct", "segment_lowpass"]
 
@@ -25,7 +25,10 @@ DEFAULT_ORDER = 6
 HMM_ORDERS = {"forward": 6, "stopped": 6, "detour-left": 2, "detour-right": 2, "turn": 2}
 #: Radius of curvature (m) the smoother allows on each motion kind, before scaling by the step.
 #: Forward passes are nearly rigid; turns follow the half circle between passes.
-SMOOTHER_RADIUS = {"forward": 200.0, "stopped": 200.0}
+SMOOTHER_RADIUS = {"forward": 200.0, "stopped": 200.0, "detour-left": 200.0, "detour-right": 200.0}
+#: The smoother follows a track off its decoded motion only where it strays by more than
+#: this (m) on average over a few fixes: less is taken for mast tilt and smoothed away.
+MIN_MISFIT = 0.06
 
 
 @dataclass(eq=False)
@@ -232,11 +235,18 @@ def _motion_guided(survey, method, params, *, window, motion):
         north[ok] = segment_lowpass(survey.northing[ok], seg[ok], orders, window)
         params.update(orders=HMM_ORDERS, window=window)
     else:
-        q, reset = _smoother_dynamics(states[ok], seg[ok], model)
+        q, reset, free = _smoother_dynamics(states[ok], seg[ok], model)
         sigma = float(model.sigma_)
-        east[ok] = robust_rts_smooth(survey.easting[ok], sigma=sigma, process=q, reset=reset)
-        north[ok] = robust_rts_smooth(survey.northing[ok], sigma=sigma, process=q, reset=reset)
-        params.update(sigma=sigma, radius=SMOOTHER_RADIUS)
+        east[ok], north[ok], loosened = adaptive_track_smooth(
+            survey.easting[ok],
+            survey.northing[ok],
+            sigma=sigma,
+            process=q,
+            reset=reset,
+            free_process=free,
+            min_misfit=MIN_MISFIT,
+        )
+        params.update(sigma=sigma, radius=SMOOTHER_RADIUS, loosened_fixes=int(loosened.sum()))
     params.update(
         step=float(model.step_), azimuth=float(model.azimuth_), sigma_motion=float(model.sigma_)
     )
@@ -258,4 +268,5 @@ def _smoother_dynamics(states, seg, model):
     reset = np.zeros(len(states))
     change = np.flatnonzero(seg[1:] != seg[:-1]) + 1
     reset[change] = (2 * step) ** 2
-    return q, reset
+    free = (step**2 / turn_radius) ** 2
+    return q, reset, free

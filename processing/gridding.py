@@ -79,11 +79,12 @@ class Grid:
 
     @property
     def transform(self):
-        """The affine transform (rasterio) of the north-up grid."""
-        from rasterio.transform import from_origin
+        """The affine transform (rasterio's ``from_origin``) of the north-up grid."""
+        from affine import Affine
 
         west, _, _, north = self.bounds
-        return from_origin(west, north, self.spacing, self.spacing)
+        # written out: rasterio's from_origin multiplies Affines with `*`, which warns
+        return Affine(self.spacing, 0.0, west, 0.0, -self.spacing, north)
 
     def sample(self, easting, northing):
         """Values at points, by bilinear interpolation (NaN outside or masked).

@@ -16,13 +16,18 @@ from __future__ import annotations
 
 import numpy as np
 from numba import njit
+from scipy import ndimage
 
 from .errors import SurveyError
 
-__all__ = ["rts_smooth", "robust_rts_smooth", "HUBER_K"]
+__all__ = ["rts_smooth", "robust_rts_smooth", "adaptive_track_smooth", "HUBER_K", "MISFIT_WINDOW"]
 
 #: Huber threshold, in noise standard deviations, beyond which a fix is down-weighted.
 HUBER_K = 2.5
+#: Fixes over which the smoother's residuals are averaged to test its dynamics.
+MISFIT_WINDOW = 7
+#: Chi-square (2 degrees of freedom) level of that test: a false alarm about once in 1000.
+MISFIT_CHI2 = 13.8
 
 
 @njit(cache=False)
@@ -199,3 +204,94 @@ def robust_rts_smooth(values, *, sigma, process, reset=0.0, iterations=3, huber_
         weight = np.where(resid > huber_k, resid / huber_k, 1.0)
         est = rts_smooth(z, sigma=sig * weight, process=process, reset=reset)
     return est
+
+
+def adaptive_track_smooth(
+    easting,
+    northing,
+    *,
+    sigma,
+    process,
+    reset,
+    free_process,
+    iterations=3,
+    window=None,
+    min_misfit=0.0,
+):
+    """Smooth a 2-D track, loosening the dynamics wherever the track refuses them.
+
+    The decoded motion sets the dynamics (``process``, ``reset``), but a
+    motion model can be wrong: at high noise a detour is easily decoded as
+    forward motion, and a rigid pass would then cut straight through it. After
+    each pass, the residuals are summarised by their running median over
+    ``window`` fixes; for white noise that median has variance about
+    (π/2)σ²/window per axis, so its squared length over that is close to χ²(2). Where it exceeds :data:`MISFIT_CHI2` (the
+    dynamics, not the noise, explain the residuals) the process noise is raised
+    to ``free_process`` over the window, velocity may jump at its edges, and
+    the smoother runs again.
+
+    Parameters
+    ----------
+    easting, northing : array_like
+        Track (m); NaN where there is no fix.
+    sigma : float
+        Noise standard deviation per axis (m).
+    process, reset : array_like
+        Initial dynamics per fix (see :func:`rts_smooth`).
+    free_process : float
+        Process variance used where the initial dynamics are rejected.
+    iterations : int
+        Maximum number of loosening rounds.
+    window : int, optional
+        Fixes in the running median (odd); default :data:`MISFIT_WINDOW`.
+    min_misfit : float
+        Mean residual (m) below which the dynamics are kept whatever the test
+        says: systematic wiggles smaller than this (tilt of the mast over rough
+        ground) are smoothed away rather than followed.
+
+    Returns
+    -------
+    easting, northing : numpy.ndarray
+        Smoothed track (m).
+    loosened : numpy.ndarray of bool
+        Fixes where the dynamics were loosened.
+
+    Examples
+    --------
+    >>> t = np.arange(200.0)
+    >>> e = 0.05 * t
+    >>> n = np.where((t > 80) & (t < 120), 0.25, 0.0)  # a detour the model does not know
+    >>> se, sn, loose = adaptive_track_smooth(e, n, sigma=0.005, process=1e-12, reset=0.0,
+    ...                                        free_process=1e-4)
+    >>> bool(loose[100]), bool(abs(sn[100] - 0.25) < 0.01)
+    (True, True)
+    """
+    window = MISFIT_WINDOW if window is None else int(window)
+    e = np.asarray(easting, dtype=float)
+    n = np.asarray(northing, dtype=float)
+    q = np.broadcast_to(np.asarray(process, dtype=float), e.shape).copy()
+    res = np.broadcast_to(np.asarray(reset, dtype=float), e.shape).copy()
+    loosened = np.zeros(e.shape, bool)
+    for round_ in range(iterations + 1):
+        se = robust_rts_smooth(e, sigma=sigma, process=q, reset=res)
+        sn = robust_rts_smooth(n, sigma=sigma, process=q, reset=res)
+        if round_ == iterations:
+            break
+        ok = np.isfinite(e) & np.isfinite(n)
+        # A running median, not a mean: one wild fix cannot pass for a model misfit.
+        # The median of w normal values has variance about (pi/2) sigma^2 / w.
+        re = ndimage.median_filter(np.where(ok, e - se, 0.0), size=window, mode="nearest")
+        rn = ndimage.median_filter(np.where(ok, n - sn, 0.0), size=window, mode="nearest")
+        stat = (re**2 + rn**2) * window / (np.pi / 2 * sigma**2)
+        big = re**2 + rn**2 > min_misfit**2
+        bad = np.isfinite(stat) & (stat > MISFIT_CHI2) & big & ~loosened
+        if not bad.any():
+            break
+        # widen each rejected fix to the whole window it was tested on
+        grown = np.convolve(bad.astype(float), np.ones(window), mode="same") > 0
+        new = grown & ~loosened
+        q[new] = np.maximum(q[new], free_process)
+        edges = np.flatnonzero(np.diff(new.astype(int)) != 0) + 1
+        res[edges] = np.maximum(res[edges], res.max(initial=0.0))
+        loosened |= new
+    return se, sn, loosened

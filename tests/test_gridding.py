@@ -1,0 +1,73 @@
+import numpy as np
+import pytest
+
+from processing import SurveyError
+from processing.gridding import GRID_METHODS, grid
+from processing.targets import pick
+
+
+@pytest.fixture
+def cart_lines():
+    """Passes 0.5 m apart sampled every 5 cm, over a smooth field, at UTM-sized coordinates."""
+    along = np.arange(0, 6.0001, 0.05)
+    e, n = np.meshgrid(along, np.arange(0, 3.0001, 0.5))
+    e = e.ravel() + 500000.0
+    n = n.ravel() + 4400000.0
+    return e, n
+
+
+def field(e, n):
+    return 3.0 * (e - 500000.0) - 2.0 * (n - 4400000.0) + 1.0
+
+
+@pytest.mark.parametrize("method", GRID_METHODS)
+def test_grid_is_north_up_and_reproduces_a_plane(cart_lines, method):
+    e, n = cart_lines
+    g = grid(e, n, field(e, n), spacing=0.25, method=method, crs="EPSG:32616")
+    assert np.all(np.diff(g.easting) > 0) and np.all(np.diff(g.northing) < 0)
+    mesh_e, mesh_n = np.meshgrid(g.easting, g.northing)
+    ok = np.isfinite(g.values)
+    assert ok.mean() > 0.9
+    tol = 1e-6 if method != "nearest" else 0.6  # nearest: up to half a pass spacing off
+    np.testing.assert_allclose(g.values[ok], field(mesh_e, mesh_n)[ok], atol=tol)
+    # the affine transform maps cell (0, 0) to the north-west cell centre
+    x, y = g.transform @ (0.5, 0.5)
+    assert (x, y) == pytest.approx((g.easting[0], g.northing[0]))
+
+
+def test_cells_far_from_data_are_masked(cart_lines):
+    e, n = cart_lines
+    keep = ~((e - 500000 > 2) & (e - 500000 < 4))  # a 2 m hole
+    g = grid(e[keep], n[keep], field(e, n)[keep], spacing=0.1, max_distance=0.3)
+    mesh_e, _ = np.meshgrid(g.easting - 500000, g.northing)
+    assert np.isnan(g.values[(mesh_e > 2.4) & (mesh_e < 3.6)]).all()
+    assert np.isfinite(g.values[(mesh_e < 1.5)]).mean() > 0.95
+
+
+def test_bad_grid_parameters():
+    with pytest.raises(SurveyError, match="spacing"):
+        grid([0, 1, 2], [0, 1, 0], [1, 2, 3], spacing=0)
+    with pytest.raises(SurveyError, match="linear, nearest, cubic"):
+        grid([0, 1, 2], [0, 1, 0], [1, 2, 3], spacing=0.1, method="kriging")
+
+
+def test_pick_finds_gaussian_anomalies_where_they_are(cart_lines):
+    e, n = cart_lines
+    rng = np.random.default_rng(0)
+    targets = [(501.2, 1.0, 10.0), (504.0, 2.0, 6.0)]
+    values = rng.normal(scale=0.05, size=e.size)
+    for te, tn, amp in targets:
+        values += amp * np.exp(-((e - 500000 - te + 500) ** 2 + (n - 4400000 - tn) ** 2) / 0.1)
+    g = grid(e, n, values, spacing=0.1)
+    peaks = pick(g, min_separation=0.5)
+    assert len(peaks) == 2
+    found = np.column_stack([peaks.easting - 500000, peaks.northing - 4400000])
+    np.testing.assert_allclose(found, [(1.2, 1.0), (4.0, 2.0)], atol=0.11)
+    assert peaks["value"].is_monotonic_decreasing
+
+
+def test_grid_sample_interpolates_back(cart_lines):
+    e, n = cart_lines
+    g = grid(e, n, field(e, n), spacing=0.2)
+    pe, pn = e[::37], n[::37]
+    np.testing.assert_allclose(g.sample(pe, pn), field(pe, pn), atol=1e-6)
