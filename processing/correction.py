@@ -28,7 +28,7 @@ HMM_ORDERS = {"forward": 6, "stopped": 6, "detour-left": 2, "detour-right": 2, "
 SMOOTHER_RADIUS = {"forward": 200.0, "stopped": 200.0, "detour-left": 200.0, "detour-right": 200.0}
 #: The smoother follows a track off its decoded motion only where it strays by more than
 #: this (m) on average over a few fixes: less is taken for mast tilt and smoothed away.
-MIN_MISFIT = 0.06
+MIN_MISFIT = 0.07
 
 
 @dataclass(eq=False)

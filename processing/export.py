@@ -1,11 +1,19 @@
-"""GeoPackage writer: the survey's hand-off to QGIS.
+"""GeoPackage writer and reader: the survey's hand-off to QGIS.
 
-Layers written so far: ``fixes``, one point per input row at its corrected
-position. Every write builds the whole file under a temporary name in the
-output's folder and renames it into place, so an interrupted export leaves any
-previous file intact. The processing parameters, the software version, the
-input file's SHA-256 and the input-to-layer column mapping go in the
-GeoPackage metadata (``gpkg_metadata``).
+One GeoPackage per survey, with the layers :data:`VECTOR_LAYERS` (``fixes``,
+``track_raw``, ``track_corrected``, ``segments``, ``anomalies``, ``dipole_fits``)
+and one float32 gridded-coverage raster ``grid_<channel>`` per gridded channel,
+all in the survey CRS. Every vector layer gets a default QGIS style in the
+``layer_styles`` table (QML templates in ``processing/styles``, made by QGIS
+itself); rasters get a Cloud-Optimised GeoTIFF beside the GeoPackage with a
+same-name ``.qml``, because QGIS styles rasters from sidecars only.
+
+Every write builds the whole file under a temporary name in the output's folder
+and renames it into place, so an interrupted export leaves any previous file
+intact. The processing parameters, the software version, the input file's
+SHA-256 and the input-to-layer column mapping go in the GeoPackage metadata
+(``gpkg_metadata``). The file is GeoPackage 1.2, which GDAL 3.6 (Debian's QGIS
+3.22 LTR) reads fully.
 """
 
 from __future__ import annotations
@@ -13,6 +21,7 @@ from __future__ import annotations
 import hashlib
 import json
 import os
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -23,10 +32,25 @@ from .errors import OutputError
 __all__ = [
     "FIXES_COLUMNS",
     "GPKG_VERSION",
+    "VECTOR_LAYERS",
+    "GeoPackageContents",
     "fixes_table",
+    "grid_table_name",
+    "read_geopackage",
     "sha256_of",
     "write_geopackage",
 ]
+
+#: The vector layers of every export, in the order they are written.
+VECTOR_LAYERS = (
+    "fixes",
+    "track_raw",
+    "track_corrected",
+    "segments",
+    "anomalies",
+    "dipole_fits",
+)
+STYLES = Path(__file__).resolve().parent / "styles"
 
 #: The columns every ``fixes`` layer starts with, before the carried input columns.
 FIXES_COLUMNS = (
@@ -169,10 +193,291 @@ def _check_output(path, survey, overwrite):
     return path
 
 
+def grid_table_name(channel):
+    """The raster table of a channel: ``grid_`` + its name, lower case, safe characters.
+
+    Examples
+    --------
+    >>> grid_table_name("EM61 ch1 (mV)")
+    'grid_em61_ch1_mv'
+    """
+    import re
+
+    safe = re.sub(r"[^0-9a-z]+", "_", str(channel).lower()).strip("_")
+    return f"grid_{safe or 'values'}"
+
+
+def _runs(ok):
+    """(start, stop) of each run of True in a boolean array."""
+    edges = np.flatnonzero(np.diff(np.concatenate([[0], ok.astype(np.int8), [0]])))
+    return list(zip(edges[::2], edges[1::2], strict=True))
+
+
+def _track_layer(survey, east, north, crs):
+    """One (multi)line per survey line, broken where fixes are missing."""
+    import geopandas
+    import shapely
+
+    ok = np.isfinite(east) & np.isfinite(north)
+    line = survey.get("line")
+    labels = np.zeros(len(east), dtype=object) if line is None else np.asarray(line, dtype=object)
+    rows, geoms = [], []
+    # keep survey order: lines in order of first appearance
+    for label in pd.unique(labels):
+        here = labels == label
+        parts = []
+        for a, b in _runs(ok & here):
+            if b - a >= 2:
+                parts.append(np.column_stack([east[a:b], north[a:b]]))
+        if not parts:
+            continue
+        geom = shapely.multilinestrings([shapely.linestrings(p) for p in parts])
+        rows.append(
+            {
+                "line": "" if line is None else str(label),
+                "n_fixes": int((ok & here).sum()),
+                "length_m": float(shapely.length(geom)),
+            }
+        )
+        geoms.append(geom)
+    frame = pd.DataFrame(rows, columns=["line", "n_fixes", "length_m"])
+    return geopandas.GeoDataFrame(frame, geometry=geoms, crs=crs)
+
+
+def _segments_layer(survey, correction, crs):
+    import geopandas
+    import shapely
+
+    columns = ["segment_id", "kind", "direction", "start_fix", "stop_fix", "n_fixes", "length_m"]
+    seg = correction.segment_id
+    if seg is None:
+        return geopandas.GeoDataFrame(pd.DataFrame(columns=columns), geometry=[], crs=crs)
+    east, north = correction.easting, correction.northing
+    state = np.asarray(correction.motion_state, dtype=object)
+    direction = getattr(correction, "direction", None)
+    rows, geoms = [], []
+    ok = (seg >= 0) & np.isfinite(east) & np.isfinite(north)
+    ids = seg[ok]
+    idx = np.flatnonzero(ok)
+    if len(ids):
+        cuts = np.flatnonzero(np.diff(ids)) + 1
+        for piece in np.split(idx, cuts):
+            # join each segment to the next fix, so that the lines meet
+            stop = piece[-1] + 1 if piece[-1] + 1 < len(east) and ok[piece[-1] + 1] else piece[-1]
+            take = np.append(piece, stop) if stop != piece[-1] else piece
+            if len(take) < 2:
+                continue
+            geom = shapely.linestrings(np.column_stack([east[take], north[take]]))
+            rows.append(
+                {
+                    "segment_id": int(seg[piece[0]]),
+                    "kind": str(state[piece[0]]),
+                    "direction": int(direction[piece[0]]) if direction is not None else 0,
+                    "start_fix": int(piece[0]),
+                    "stop_fix": int(piece[-1]) + 1,
+                    "n_fixes": len(piece),
+                    "length_m": float(shapely.length(geom)),
+                }
+            )
+            geoms.append(geom)
+    return geopandas.GeoDataFrame(pd.DataFrame(rows, columns=columns), geometry=geoms, crs=crs)
+
+
+def _points_layer(table, east_col, north_col, crs):
+    import geopandas
+    import shapely
+
+    table = pd.DataFrame() if table is None else table.reset_index(drop=True)
+    if len(table) == 0:
+        return geopandas.GeoDataFrame(table, geometry=[], crs=crs)
+    geoms = shapely.points(table[east_col].to_numpy(float), table[north_col].to_numpy(float))
+    return geopandas.GeoDataFrame(table, geometry=geoms, crs=crs)
+
+
+def _write_vector(path, name, layer, metadata=None):
+    import pyogrio
+
+    geometry_type = {
+        "fixes": "Point",
+        "anomalies": "Point",
+        "dipole_fits": "Point",
+        "segments": "LineString",
+        "track_raw": "MultiLineString",
+        "track_corrected": "MultiLineString",
+    }[name]
+    if name.startswith("track"):
+        import shapely
+
+        layer = layer.set_geometry(
+            [
+                shapely.multilinestrings([g]) if g.geom_type == "LineString" else g
+                for g in layer.geometry
+            ],
+            crs=layer.crs,
+        )
+    pyogrio.write_dataframe(
+        layer,
+        path,
+        layer=name,
+        driver="GPKG",
+        geometry_type=geometry_type,
+        append=False,
+        dataset_options={"VERSION": GPKG_VERSION} if not Path(path).exists() else None,
+        dataset_metadata=metadata,
+    )
+
+
+def _rescaled_grid_qml(vmin, vmax):
+    """The grid style template with its colour ramp stretched over [vmin, vmax]."""
+    import xml.etree.ElementTree as ET
+
+    template_min, template_max = -1234.5, 6789.5  # placeholders of make_styles.py
+    tree = ET.parse(STYLES / "grid.qml")
+    span = (vmax - vmin) or 1.0
+
+    def rescale(text):
+        t = (float(text) - template_min) / (template_max - template_min)
+        return repr(vmin + t * span)
+
+    for node in tree.iter():
+        for attr in ("classificationMin", "minimumValue"):
+            if attr in node.attrib:
+                node.attrib[attr] = repr(float(vmin))
+        for attr in ("classificationMax", "maximumValue"):
+            if attr in node.attrib:
+                node.attrib[attr] = repr(float(vmin + span))
+        if node.tag == "item" and "value" in node.attrib:
+            node.attrib["value"] = rescale(node.attrib["value"])
+            node.attrib["label"] = f"{float(node.attrib['value']):.4g}"
+    return "<!DOCTYPE qgis PUBLIC 'http://mrcc.com/qgis.dtd' 'SYSTEM'>\n" + ET.tostring(
+        tree.getroot(), encoding="unicode"
+    )
+
+
+def _write_grid(path, grid):
+    """Append one float32 gridded-coverage table, then record its nodata value."""
+    import sqlite3
+
+    import rasterio
+
+    from .gridding import NODATA
+
+    table = grid_table_name(grid.channel)
+    values = np.where(np.isfinite(grid.values), grid.values, NODATA).astype(np.float32)
+    crs = None if grid.crs is None else rasterio.crs.CRS.from_wkt(_wkt(grid.crs))
+    with rasterio.open(
+        path,
+        "w",
+        driver="GPKG",
+        width=values.shape[1],
+        height=values.shape[0],
+        count=1,
+        dtype="float32",
+        crs=crs,
+        transform=grid.transform,
+        nodata=NODATA,
+        RASTER_TABLE=table,
+        RASTER_IDENTIFIER=table,
+        RASTER_DESCRIPTION=f"{grid.channel}: {json.dumps(grid.parameters, default=str)}",
+        APPEND_SUBDATASET="YES",
+        TILE_FORMAT="TIFF",
+    ) as dst:
+        dst.write(values, 1)
+    # rasterio does not save the nodata of a gridded coverage: record it ourselves
+    with sqlite3.connect(path) as db:
+        db.execute(
+            "UPDATE gpkg_2d_gridded_coverage_ancillary SET data_null = ? "
+            "WHERE tile_matrix_set_name = ?",
+            (float(NODATA), table),
+        )
+    return table
+
+
+def _write_cog(path, grid):
+    """A Cloud-Optimised GeoTIFF of the grid with a same-name QML beside it."""
+    import rasterio
+
+    from .gridding import NODATA
+
+    values = np.where(np.isfinite(grid.values), grid.values, NODATA).astype(np.float32)
+    crs = None if grid.crs is None else rasterio.crs.CRS.from_wkt(_wkt(grid.crs))
+    with rasterio.open(
+        path,
+        "w",
+        driver="COG",
+        width=values.shape[1],
+        height=values.shape[0],
+        count=1,
+        dtype="float32",
+        crs=crs,
+        transform=grid.transform,
+        nodata=NODATA,
+        COMPRESS="DEFLATE",
+    ) as dst:
+        dst.write(values, 1)
+        dst.update_tags(channel=str(grid.channel))
+    finite = grid.values[np.isfinite(grid.values)]
+    lo, hi = np.percentile(finite, [2, 98]) if finite.size else (0.0, 1.0)
+    Path(path).with_suffix(".qml").write_text(_rescaled_grid_qml(float(lo), float(hi)), "utf-8")
+
+
+def _wkt(crs):
+    import pyproj
+
+    return pyproj.CRS.from_user_input(crs).to_wkt()
+
+
+def _write_styles(path, layers):
+    """Default QGIS styles in ``layer_styles``, as QGIS looks them up.
+
+    QGIS finds a layer's default style by ``f_table_schema = ''`` (empty, not NULL),
+    ``f_table_name`` and ``f_geometry_column`` (the real geometry column name), the
+    QML as text, and the table registered in ``gpkg_contents`` as ``attributes``.
+    """
+    import sqlite3
+
+    with sqlite3.connect(path) as db:
+        db.execute(
+            """CREATE TABLE IF NOT EXISTS layer_styles (
+                id INTEGER PRIMARY KEY AUTOINCREMENT,
+                f_table_catalog TEXT(256), f_table_schema TEXT(256), f_table_name TEXT(256),
+                f_geometry_column TEXT(256), styleName TEXT(30), styleQML TEXT, styleSLD TEXT,
+                useAsDefault BOOLEAN, description TEXT, owner TEXT(30), ui TEXT(30),
+                update_time DATETIME DEFAULT (strftime('%Y-%m-%dT%H:%M:%fZ','now')))"""
+        )
+        db.execute(
+            """INSERT INTO gpkg_contents (table_name, data_type, identifier, last_change)
+               VALUES ('layer_styles', 'attributes', 'layer_styles',
+                       strftime('%Y-%m-%dT%H:%M:%fZ','now'))"""
+        )
+        for name in layers:
+            (geom_col,) = db.execute(
+                "SELECT column_name FROM gpkg_geometry_columns WHERE table_name = ?", (name,)
+            ).fetchone()
+            qml = (STYLES / f"{name}.qml").read_text("utf-8")
+            db.execute(
+                """INSERT INTO layer_styles (f_table_catalog, f_table_schema, f_table_name,
+                       f_geometry_column, styleName, styleQML, styleSLD, useAsDefault,
+                       description, owner, ui, update_time)
+                   VALUES ('', '', ?, ?, ?, ?, '', 1, ?, '', '',
+                           strftime('%Y-%m-%dT%H:%M:%fZ','now'))""",
+                (name, geom_col, name, qml, f"cartgps default style for {name}"),
+            )
+
+
 def write_geopackage(
-    path, survey, correction, grids=None, fits=None, *, parameters=None, overwrite=False
+    path,
+    survey,
+    correction,
+    grids=None,
+    fits=None,
+    *,
+    anomalies=None,
+    parameters=None,
+    overwrite=False,
+    cog=True,
 ):
-    """Write a survey and its correction to one GeoPackage for QGIS.
+    """Write a survey, its correction, grids and fits to one GeoPackage for QGIS.
 
     Parameters
     ----------
@@ -183,13 +488,20 @@ def write_geopackage(
         The survey as read.
     correction : Correction
         Its correction.
-    grids, fits : optional
-        Gridded channels and dipole fits (written by later layers; ignored when None).
+    grids : dict of str to Grid, or list of Grid, optional
+        Gridded channels: one raster table ``grid_<channel>`` each (and a COG beside).
+    fits : pandas.DataFrame, optional
+        Dipole fits, one row per dipole with ``target_easting``/``target_northing``
+        (see :func:`processing.pipeline.fits_table`): the ``dipole_fits`` layer.
+    anomalies : pandas.DataFrame, optional
+        Picked anomalies with ``easting``/``northing``: the ``anomalies`` layer.
     parameters : dict, optional
         Processing parameters to record as provenance (the correction's own are
         always recorded).
     overwrite : bool
-        Replace an existing output.
+        Replace an existing output (and its grid sidecars).
+    cog : bool
+        Also write each grid as ``<stem>_<grid table>.tif`` with a ``.qml`` beside.
 
     Returns
     -------
@@ -206,13 +518,23 @@ def write_geopackage(
     >>> out = write_geopackage(pathlib.Path(tempfile.mkdtemp()) / "s.gpkg", s, correct(s, "raw"))
     >>> pyogrio.read_dataframe(out, layer="fixes").columns.tolist()[:7]
     ['fix_id', 'has_fix', 'easting_raw', 'northing_raw', 'easting', 'northing', 'motion_state']
+    >>> [name for name, _ in pyogrio.list_layers(out)][:4]
+    ['fixes', 'track_raw', 'track_corrected', 'segments']
     """
-    import pyogrio
-
     from . import __version__
 
     path = _check_output(path, survey, overwrite)
+    grid_list = list(grids.values()) if isinstance(grids, dict) else list(grids or [])
+    sidecars = [path.with_name(f"{path.stem}_{grid_table_name(g.channel)}.tif") for g in grid_list]
+    for car in sidecars:
+        if car.exists() and not overwrite:
+            raise OutputError(
+                "a grid GeoTIFF of this output exists already",
+                path=car,
+                fix="pass --overwrite to replace it",
+            )
     layer, mapping = fixes_table(survey, correction)
+    crs = layer.crs
     source = getattr(survey, "source", None)
     provenance = {
         "cartgps_version": __version__,
@@ -221,20 +543,201 @@ def write_geopackage(
         "input_sha256": "" if source is None or not Path(source).is_file() else sha256_of(source),
         "input_format": getattr(survey, "format", ""),
         "column_mapping": json.dumps(mapping),
+        "crs": survey.crs.to_string(),
     }
-    tmp = path.with_name(f".{path.stem}.partial-{os.getpid()}.gpkg")
+    vectors = {
+        "fixes": layer,
+        "track_raw": _track_layer(survey, survey.easting, survey.northing, crs),
+        "track_corrected": _track_layer(survey, correction.easting, correction.northing, crs),
+        "segments": _segments_layer(survey, correction, crs),
+        "anomalies": _points_layer(anomalies, "easting", "northing", crs),
+        "dipole_fits": _points_layer(fits, "target_easting", "target_northing", crs),
+    }
+    tag = f"partial-{os.getpid()}"
+    tmp = path.with_name(f".{path.stem}.{tag}.gpkg")
+    tmp_cars = [car.with_name(f".{car.stem}.{tag}.tif") for car in sidecars]
     try:
-        pyogrio.write_dataframe(
-            layer,
-            tmp,
-            layer="fixes",
-            driver="GPKG",
-            dataset_options={"VERSION": GPKG_VERSION},
-            dataset_metadata=provenance,
-        )
+        for name in VECTOR_LAYERS:
+            _write_vector(
+                tmp, name, vectors[name], metadata=provenance if name == "fixes" else None
+            )
+        for g in grid_list:
+            _write_grid(tmp, g)
+        _write_styles(tmp, VECTOR_LAYERS)
+        if cog:
+            for g, car in zip(grid_list, tmp_cars, strict=True):
+                _write_cog(car, g)
         os.replace(tmp, path)
+        if cog:
+            for car, final in zip(tmp_cars, sidecars, strict=True):
+                os.replace(car, final)
+                os.replace(car.with_suffix(".qml"), final.with_suffix(".qml"))
     finally:
-        for leftover in (tmp, Path(f"{tmp}-wal"), Path(f"{tmp}-shm")):
+        for leftover in [tmp, Path(f"{tmp}-wal"), Path(f"{tmp}-shm"), Path(f"{tmp}-journal")]:
             if leftover.exists():
                 leftover.unlink()
+        for car in tmp_cars:
+            for leftover in (car, car.with_suffix(".qml"), Path(f"{car}.aux.xml")):
+                if leftover.exists():
+                    leftover.unlink()
     return path
+
+
+@dataclass(eq=False)
+class GeoPackageContents:
+    """What :func:`read_geopackage` gives back.
+
+    Attributes
+    ----------
+    survey : Survey
+        The survey rebuilt from the ``fixes`` layer (input columns under their
+        input names, canonical columns, CRS, source path and format).
+    correction : Correction
+        Corrected positions, motion states and segments, method and parameters.
+    grids : dict of str to Grid
+        One per raster table, keyed by channel name.
+    fits, anomalies : pandas.DataFrame
+        The ``dipole_fits`` and ``anomalies`` layers without geometry.
+    metadata : dict
+        The provenance written (parameters decoded from JSON).
+    """
+
+    survey: object
+    correction: object
+    grids: dict
+    fits: pd.DataFrame
+    anomalies: pd.DataFrame
+    metadata: dict
+
+
+def read_geopackage(path):
+    """Read back a GeoPackage written by :func:`write_geopackage`.
+
+    Parameters
+    ----------
+    path : str or Path
+        The GeoPackage.
+
+    Returns
+    -------
+    GeoPackageContents
+
+    Examples
+    --------
+    >>> import tempfile, pathlib, pandas as pd
+    >>> from processing import Survey, correct
+    >>> fx = pd.DataFrame({"easting": [0.0, 1.0], "northing": [0.0, 0.0], "has_fix": True})
+    >>> s = Survey(fx, table=pd.DataFrame({"E": [0.0, 1.0], "N": [0.0, 0.0], "EM": [3, 4]}),
+    ...            crs="EPSG:32616", roles={"easting": "E", "northing": "N"})
+    >>> out = write_geopackage(pathlib.Path(tempfile.mkdtemp()) / "s.gpkg", s, correct(s, "lpf"))
+    >>> back = read_geopackage(out)
+    >>> back.survey.table.columns.tolist(), back.correction.method
+    (['E', 'N', 'EM'], 'lpf')
+    """
+    import pyogrio
+    import rasterio
+
+    from .correction import Correction
+    from .errors import FormatError
+    from .gridding import Grid
+    from .survey import Survey
+
+    path = Path(path)
+    if not path.is_file():
+        raise FormatError("no such GeoPackage", path=path, fix="check the path")
+    try:
+        info = pyogrio.read_info(path, layer="fixes")
+    except Exception as exc:  # pyogrio raises its own DataSourceError/DataLayerError
+        raise FormatError(
+            f"not a cartgps GeoPackage ({exc})", path=path, fix="export it with cartgps first"
+        ) from None
+    meta = dict(info.get("dataset_metadata") or {})
+    mapping = json.loads(meta.get("column_mapping", "{}"))
+    params = json.loads(meta.get("parameters", "{}"))
+    meta["parameters"] = params
+    fixes = pyogrio.read_dataframe(path, layer="fixes", read_geometry=False)
+    table = pd.DataFrame(index=fixes.index)
+    for source_name, layer_name in mapping.items():
+        table[source_name] = fixes[layer_name]
+    # a nullable integer comes back as float with NaN: restore it where it was whole
+    for col in table.columns:
+        s = table[col]
+        if pd.api.types.is_float_dtype(s) and s.isna().any():
+            whole = s.dropna()
+            if len(whole) and np.all(whole == np.round(whole)) and col not in mapping:
+                table[col] = s.astype("Int64")
+    crs = meta.get("crs") or info["crs"]
+    roles = {}
+    inverse = {v: k for k, v in mapping.items()}
+    for role in ("easting", "northing"):
+        if f"{role}_raw" in inverse:
+            roles[role] = inverse[f"{role}_raw"]
+    for role in ("latitude", "longitude"):
+        if role in inverse and inverse[role] != role:
+            roles[role] = inverse[role]
+    canon = pd.DataFrame(
+        {
+            "easting": fixes["easting_raw"].to_numpy(float),
+            "northing": fixes["northing_raw"].to_numpy(float),
+            "has_fix": fixes["has_fix"].astype(bool).to_numpy(),
+        }
+    )
+    survey = Survey(
+        canon,
+        table=table,
+        crs=crs,
+        roles=roles,
+        source=meta.get("input_path") or None,
+        format=meta.get("input_format") or "vector",
+    )
+    seg = fixes["segment_id"]
+    correction = Correction(
+        fixes["easting"].to_numpy(float),
+        fixes["northing"].to_numpy(float),
+        params.get("method", "unknown"),
+        params,
+        motion_state=None
+        if fixes["motion_state"].isna().all()
+        else fixes["motion_state"].astype(object).to_numpy(),
+        segment_id=None if seg.isna().all() else seg.fillna(-1).astype(np.int64).to_numpy(),
+    )
+    layers = [name for name, _ in pyogrio.list_layers(path)]
+    fits = (
+        pyogrio.read_dataframe(path, layer="dipole_fits", read_geometry=False)
+        if "dipole_fits" in layers
+        else pd.DataFrame()
+    )
+    anomalies = (
+        pyogrio.read_dataframe(path, layer="anomalies", read_geometry=False)
+        if "anomalies" in layers
+        else pd.DataFrame()
+    )
+    grids = {}
+    import sqlite3
+
+    with sqlite3.connect(path) as db:
+        rasters = db.execute(
+            "SELECT table_name, description FROM gpkg_contents "
+            "WHERE data_type = '2d-gridded-coverage'"
+        ).fetchall()
+    for table_name, description in rasters:
+        channel, _, param_text = (description or "").partition(": ")
+        with rasterio.open(f"GPKG:{path}:{table_name}") as src:
+            values = src.read(1).astype(float)
+            nodata = src.nodata
+            t = src.transform
+            spacing = float(t.a)
+            east = t.c + spacing * (np.arange(src.width) + 0.5)
+            north = t.f - spacing * (np.arange(src.height) + 0.5)
+        if nodata is not None:
+            values[values == np.float32(nodata)] = np.nan
+        grids[channel or table_name] = Grid(
+            values,
+            east,
+            north,
+            spacing,
+            crs=crs,
+            channel=channel or table_name,
+            parameters=json.loads(param_text) if param_text else {},
+        )
+    return GeoPackageContents(survey, correction, grids, fits, anomalies, meta)

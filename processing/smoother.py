@@ -25,7 +25,7 @@ __all__ = ["rts_smooth", "robust_rts_smooth", "adaptive_track_smooth", "HUBER_K"
 #: Huber threshold, in noise standard deviations, beyond which a fix is down-weighted.
 HUBER_K = 2.5
 #: Fixes over which the smoother's residuals are averaged to test its dynamics.
-MISFIT_WINDOW = 7
+MISFIT_WINDOW = 11
 #: Chi-square (2 degrees of freedom) level of that test: a false alarm about once in 1000.
 MISFIT_CHI2 = 13.8
 
