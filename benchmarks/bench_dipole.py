@@ -19,7 +19,7 @@ import time
 
 import numpy as np
 
-from processing import dipole
+from processing import dipole, dipole_fit
 
 N_POINTS = 200_000
 FIELD = dict(field_inclination=65.0, field_declination=-4.0)
@@ -133,8 +133,10 @@ def fit_benchmark(repeats=10):
         **FIELD,
     )
     mag_data = mag_clean + rng.normal(scale=0.5, size=mag_clean.shape)
-    emi = timed(lambda: dipole.fit_emi(east, north, 0.4, emi_data, n_starts=10), repeats)
-    mag = timed(lambda: dipole.fit_mag(east, north, 0.3, mag_data, n_starts=10, **FIELD), repeats)
+    emi = timed(lambda: dipole_fit.fit_emi(east, north, 0.4, emi_data, n_starts=10), repeats)
+    mag = timed(
+        lambda: dipole_fit.fit_mag(east, north, 0.3, mag_data, n_starts=10, **FIELD), repeats
+    )
     two = emi_clean + dipole.emi_response(
         east,
         north,
@@ -148,8 +150,8 @@ def fit_benchmark(repeats=10):
         azimuth=0.0,
     )
     two = two + rng.normal(scale=0.005 * two.max(), size=two.shape)
-    multi = timed(lambda: dipole.fit_multi("emi", east, north, 0.4, two, max_dipoles=3), 3)
-    fit = dipole.fit_emi(east, north, 0.4, emi_data, n_starts=10)
+    multi = timed(lambda: dipole_fit.fit_multi("emi", east, north, 0.4, two, max_dipoles=3), 3)
+    fit = dipole_fit.fit_emi(east, north, 0.4, emi_data, n_starts=10)
     print(f"\nFits on a {east.size}-point patch (median / best; goal well under 100 ms)")
     rows = [
         (f"fit_emi, 10 random starts ({fit.n_starts} in all)", emi),

@@ -1,4 +1,7 @@
-"""Tests of processing.simulate against independent geometry and statistics."""
+"""Tests of processing.simulate against independent geometry and statistics.
+
+The ground, cart and mast model on its own is tested in ``test_terrain.py``.
+"""
 
 import numpy as np
 import pandas as pd
@@ -11,9 +14,6 @@ from processing.simulate import (
     IDEALIZED_PATHS,
     MOTION_KINDS,
     SIMULATIONS,
-    Terrain,
-    antenna_offset,
-    cart_attitude,
     gps_errors,
     idealized_curvature,
     idealized_path,
@@ -22,6 +22,7 @@ from processing.simulate import (
     realistic_survey,
     simulate,
 )
+from processing.terrain import Terrain
 
 FLAT = Terrain(grade_along=0.0, grade_across=0.0, undulation=0.0, bumps=())
 ARC_TURNS = {"arc-1/8": 1 / 8, "arc-1/4": 1 / 4, "arc-1/2": 1 / 2, "arc-3/4": 3 / 4, "circle": 1}
@@ -175,20 +176,6 @@ def test_plane_tilt_follows_the_plane_normal_for_any_azimuth():
     np.testing.assert_allclose(t["antenna_easting"] - t["true_easting"], expected[0], atol=1e-12)
     np.testing.assert_allclose(t["antenna_northing"] - t["true_northing"], expected[1], atol=1e-12)
     np.testing.assert_allclose(t["antenna_upward"] - t["terrain_upward"], height * normal[2])
-
-
-def test_cart_attitude_pitch_and_antenna_offset_directions():
-    def ramp(easting, northing):  # rises eastwards, 20 cm per metre
-        return 0.2 * np.asarray(easting)
-
-    roll, pitch, _ = cart_attitude([0.0, 0.0], [0.0, 0.0], [90.0, 270.0], ramp)
-    np.testing.assert_allclose(pitch, [np.degrees(np.arctan(0.2)), -np.degrees(np.arctan(0.2))])
-    np.testing.assert_allclose(roll, 0, atol=1e-12)
-    # nose up while heading east: the mast leans back (west)
-    de, dn, du = antenna_offset(roll[:1], pitch[:1], [90.0], 1.0)
-    assert de[0] == pytest.approx(-np.sin(np.arctan(0.2)))
-    assert dn[0] == pytest.approx(0, abs=1e-12)
-    assert du[0] == pytest.approx(np.cos(np.arctan(0.2)))
 
 
 def test_rotation_by_azimuth_preserves_the_geometry():
