@@ -483,6 +483,12 @@ class SimulatedSurvey:
         The parameters that made it.
     terrain : Terrain, optional
         The ground (realistic survey), in the layout frame.
+    targets : pandas.DataFrame, optional
+        Buried targets in world coordinates (:func:`processing.sensors.target_table`)
+        when the survey carries sensor channels.
+    imu : pandas.DataFrame, optional
+        The IMU log at its own rate (``time``, ``roll``, ``pitch``, ``heading``) when
+        the survey carries attitude.
     """
 
     data: pd.DataFrame
@@ -491,6 +497,8 @@ class SimulatedSurvey:
     crs: str = DEFAULT_CRS
     parameters: dict = field(default_factory=dict)
     terrain: Terrain | None = None
+    targets: pd.DataFrame | None = None
+    imu: pd.DataFrame | None = None
 
     def __len__(self):
         return len(self.data)
@@ -523,7 +531,7 @@ class SimulatedSurvey:
             }
         )
         roles = {"easting": "easting", "northing": "northing"}
-        for role in ("elevation", "time", "line"):
+        for role in ("elevation", "time", "line", "roll", "pitch", "heading"):
             if role in self.data:
                 fixes[role] = self.data[role].to_numpy()
                 roles[role] = role
@@ -553,6 +561,20 @@ def idealized_survey(name, *, sigma2=0.1, rho=0.0, seed=0, sample_interval=1.0, 
         Time between fixes (s).
     crs : str
         Projected CRS to declare.
+    targets : sequence of processing.sensors.BuriedTarget, optional
+        Buried objects: the survey then carries ``EM61`` (mV) and ``MAG`` (nT)
+        channels read at the true sensor positions with instrument noise
+        (:data:`processing.sensors.DEFAULT_TARGETS` is the example survey's set).
+    attitude : bool
+        Add IMU columns ``roll``, ``pitch``, ``heading`` (degrees): the true attitude
+        logged at ``imu_rate`` with noise and bias, merged at each fix; the log at its
+        own rate is kept in ``SimulatedSurvey.imu``.
+    imu_rate : float
+        IMU sampling rate (Hz).
+    emi_height, mag_height : float
+        Sensor heights above the ground (m).
+    field : (float, float), optional
+        Earth's field inclination and declination (degrees).
 
     Returns
     -------
@@ -604,6 +626,12 @@ def realistic_survey(
     detours=DETOURS,
     elevation_sigma2=None,
     crs=DEFAULT_CRS,
+    targets=None,
+    attitude=False,
+    imu_rate=50.0,
+    emi_height=0.4,
+    mag_height=0.3,
+    field=None,
 ):
     """The report's realistic survey (Fig. 3), with tilt from terrain and cart geometry.
 
@@ -721,6 +749,40 @@ def realistic_survey(
             "terrain_upward": ground(true_e, true_n),
         }
     )
+    sensor_rng = np.random.default_rng(_child_seed(seed, 1))
+    target_frame = None
+    if targets is not None and len(targets):
+        from .sensors import DEFAULT_FIELD, sensor_channels, target_table
+
+        field = DEFAULT_FIELD if field is None else tuple(field)
+        target_frame = target_table(targets, azimuth=azimuth, origin=origin)
+        channels = sensor_channels(
+            true_e,
+            true_n,
+            target_frame,
+            sensor_rng,
+            emi_height=emi_height,
+            mag_height=mag_height,
+            field=field,
+        )
+        for name in channels:
+            data[name] = channels[name].to_numpy()
+    imu = None
+    if attitude:
+        from .sensors import imu_log
+
+        imu = imu_log(
+            data["time"].to_numpy(),
+            roll,
+            pitch,
+            heading,
+            np.random.default_rng(_child_seed(seed, 2)),
+            rate=imu_rate,
+        )
+        # the logger merges the latest IMU record at each fix
+        latest = np.searchsorted(imu["time"].to_numpy(), data["time"].to_numpy() + 1e-9) - 1
+        for name in ("roll", "pitch", "heading"):
+            data[name] = imu[name].to_numpy()[np.clip(latest, 0, len(imu) - 1)]
     params = {
         "sigma2": sigma2,
         "rho": rho,
@@ -736,10 +798,29 @@ def realistic_survey(
         "origin": origin,
         "sample_interval": sample_interval,
         "elevation_sigma2": elevation_sigma2,
+        "attitude": bool(attitude),
+        "imu_rate": imu_rate if attitude else None,
+        "emi_height": emi_height if target_frame is not None else None,
+        "mag_height": mag_height if target_frame is not None else None,
+        "field": field if target_frame is not None else None,
     }
     return SimulatedSurvey(
-        data, truth, name="realistic", crs=crs, parameters=params, terrain=terrain
+        data,
+        truth,
+        name="realistic",
+        crs=crs,
+        parameters=params,
+        terrain=terrain,
+        targets=target_frame,
+        imu=imu,
     )
+
+
+def _child_seed(seed, key):
+    """An independent stream for the sensors, leaving the GPS noise of ``seed`` unchanged."""
+    if isinstance(seed, np.random.SeedSequence):
+        return np.random.SeedSequence(seed.entropy, spawn_key=(*seed.spawn_key, key))
+    return np.random.SeedSequence(seed, spawn_key=(key,))
 
 
 def simulate(name, *, sigma2=None, rho=0.0, seed=0):
