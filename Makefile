@@ -40,7 +40,8 @@ format: install
 
 demo: install
 	mkdir -p $(DEMO_OUT)
-	$(BIN)/cartgps correct example_surveys/realistic_survey.csv --crs EPSG:32616 --overwrite \
+	$(BIN)/cartgps correct example_surveys/realistic_survey.csv --crs EPSG:32616 \
+		--antenna-height 1.2 --overwrite \
 		--out $(DEMO_OUT)/realistic_survey.gpkg
 	@echo "Open $(DEMO_OUT)/realistic_survey.gpkg in QGIS."
 

@@ -31,6 +31,29 @@ def _positive_int(text):
     return value
 
 
+def _positive_float(text):
+    value = float(text)
+    if not value > 0:
+        raise argparse.ArgumentTypeError(f"must be a number > 0, got {text}")
+    return value
+
+
+def _tilt_options(parser):
+    parser.add_argument(
+        "--antenna-height",
+        type=_nonnegative_float,
+        default=None,
+        metavar="M",
+        help="GPS antenna height above the ground point along the mast (m)",
+    )
+    parser.add_argument(
+        "--antenna-offset",
+        default=None,
+        metavar="FWD,LEFT,UP",
+        help="further antenna offset in the cart frame (m), e.g. 0.1,0,0",
+    )
+
+
 def _nonnegative_float(text):
     value = float(text)
     if not value >= 0:
@@ -97,7 +120,14 @@ def _cmd_correct(args):
 
     _check_new_output(args.out, args.overwrite, args.survey)
     survey = read_survey(args.survey, crs=args.crs, columns=_columns_from(args) or None)
-    correction = correct(survey, method=args.method, order=args.order, window=args.window)
+    correction = correct(
+        survey,
+        method=args.method,
+        order=args.order,
+        window=args.window,
+        antenna_height=args.antenna_height,
+        antenna_offset=args.antenna_offset,
+    )
     out = write_geopackage(
         args.out,
         survey,
@@ -110,6 +140,65 @@ def _cmd_correct(args):
         f"corrected with {correction.method}; wrote {out}"
     )
     return 0
+
+
+def _cmd_process(args):
+    from .export import write_geopackage
+    from .pipeline import process_survey
+    from .readers import read_survey
+
+    if len(args.survey) != 1:
+        raise SurveyError(
+            f"{len(args.survey)} surveys given; this version processes one survey per run",
+            fix="run cartgps process once per survey",
+        )
+    source = args.survey[0]
+    _check_new_output(args.out, args.overwrite, source)
+    survey = read_survey(source, crs=args.crs, columns=_columns_from(args) or None)
+    result = process_survey(
+        survey,
+        emi_channel=args.emi_channel,
+        emi_height=args.emi_height,
+        mag_channel=args.mag_channel,
+        mag_height=args.mag_height,
+        field_inclination=args.field_inclination,
+        field_declination=args.field_declination,
+        spacing=args.spacing,
+        method=args.method,
+        antenna_height=args.antenna_height,
+        antenna_offset=args.antenna_offset,
+        progress=_progress_printer(),
+    )
+    out = write_geopackage(
+        args.out,
+        survey,
+        result.correction,
+        result.grids,
+        result.fits,
+        anomalies=result.anomalies,
+        overwrite=args.overwrite,
+        parameters={"command": "process", **result.parameters},
+    )
+    print(
+        f"{survey.source}: {len(survey)} rows, corrected with {result.correction.method}; "
+        f"{len(result.anomalies)} anomalies, {len(result.fits)} dipole fits; wrote {out}"
+    )
+    return 0
+
+
+def _progress_printer():
+    """Progress of long work on stderr via tqdm (silent with TQDM_DISABLE=1)."""
+    from tqdm.auto import tqdm
+
+    bar = tqdm(total=100, desc="cartgps", unit="%", leave=False)
+
+    def update(fraction, message=""):
+        bar.set_postfix_str(message)
+        bar.update(max(0, round(100 * fraction) - bar.n))
+        if fraction >= 1:
+            bar.close()
+
+    return update
 
 
 def _cmd_study(args):
@@ -176,6 +265,7 @@ def build_parser():
     p.add_argument(
         "--crs", default=None, help="CRS of the output (and of projected input), e.g. EPSG:32616"
     )
+    _tilt_options(p)
     for role in ROLES:
         p.add_argument(
             f"--{role}-col",
@@ -187,6 +277,62 @@ def build_parser():
     p.add_argument("--out", required=True, help="output GeoPackage (.gpkg)")
     p.add_argument("--overwrite", action="store_true", help="replace an existing output")
     p.set_defaults(func=_cmd_correct)
+
+    p = sub.add_parser(
+        "process", help="correct, grid, pick anomalies, fit dipoles and write one GeoPackage"
+    )
+    p.add_argument("survey", nargs="+", help="survey file")
+    p.add_argument("--emi-channel", default=None, metavar="C", help="EMI channel (mV)")
+    p.add_argument(
+        "--emi-height",
+        type=_nonnegative_float,
+        default=0.4,
+        metavar="M",
+        help="EMI sensor height above the ground (m, default 0.4)",
+    )
+    p.add_argument("--mag-channel", default=None, metavar="C", help="total-field channel (nT)")
+    p.add_argument(
+        "--mag-height",
+        type=_nonnegative_float,
+        default=0.3,
+        metavar="M",
+        help="magnetometer height above the ground (m, default 0.3)",
+    )
+    p.add_argument(
+        "--field-inclination",
+        type=float,
+        default=None,
+        metavar="DEG",
+        help="Earth's field inclination (degrees, positive down)",
+    )
+    p.add_argument(
+        "--field-declination",
+        type=float,
+        default=None,
+        metavar="DEG",
+        help="Earth's field declination (degrees east of north)",
+    )
+    p.add_argument(
+        "--spacing",
+        type=_positive_float,
+        default=0.1,
+        metavar="M",
+        help="grid cell size (m, default 0.1)",
+    )
+    p.add_argument("--method", choices=METHODS, default="auto", help="correction method")
+    p.add_argument("--crs", default=None, help="CRS of the output, e.g. EPSG:32616")
+    _tilt_options(p)
+    for role in ROLES:
+        p.add_argument(
+            f"--{role}-col",
+            dest=f"{role}_col",
+            default=None,
+            metavar="C",
+            help=f"input column holding {role}",
+        )
+    p.add_argument("--out", required=True, help="output GeoPackage (.gpkg)")
+    p.add_argument("--overwrite", action="store_true", help="replace an existing output")
+    p.set_defaults(func=_cmd_process)
 
     p = sub.add_parser("study", help="run one of the report's Monte Carlo studies")
     p.add_argument("name", choices=STUDIES, metavar="STUDY", help=f"one of: {', '.join(STUDIES)}")

@@ -7,6 +7,7 @@ for the motion-aware methods, the decoded motion state and segment of each fix.
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -14,11 +15,12 @@ import numpy as np
 from . import filters
 from .errors import SurveyError
 from .smoother import adaptive_track_smooth
+from .survey import ATTITUDE_ROLES as ATTITUDE
 
 __all__ = ["METHODS", "DEFAULT_ORDER", "HMM_ORDERS", "Correction", "correct", "segment_lowpass"]
 
 #: Correction methods, the CLI's ``--method`` choices. ``auto`` picks the best the data allows.
-METHODS = ("auto", "raw", "lpf", "linear-predictive", "hmm", "smoother")
+METHODS = ("auto", "raw", "lpf", "linear-predictive", "hmm", "smoother", "imu")
 #: Filter order used when none is given (the report's LPF-6 baseline).
 DEFAULT_ORDER = 6
 #: The report's segment-adaptive orders (section 4.4): LPF-6 on forward motion, LPF-2 elsewhere.
@@ -29,6 +31,14 @@ SMOOTHER_RADIUS = {"forward": 200.0, "stopped": 200.0, "detour-left": 200.0, "de
 #: The smoother follows a track off its decoded motion only where it strays by more than
 #: this (m) on average over a few fixes: less is taken for mast tilt and smoothed away.
 MIN_MISFIT = 0.07
+#: With measured attitude the tilt is taken out first, so what is left to mistake for a
+#: detour is only the attitude's own error: the floor can come down.
+MIN_MISFIT_IMU = 0.05
+#: Without an IMU, pitch from the elevation profile helps only while the elevation noise
+#: (m, robust estimate) stays below this; beyond it the estimate adds more than it removes.
+TRACK_TILT_MAX_NOISE = 0.02
+#: Attitude smoothing (rotation-space low-pass order) applied to IMU records before use.
+IMU_SMOOTHING_ORDER = 2
 
 
 @dataclass(eq=False)
@@ -68,8 +78,14 @@ def _resolve(method, survey):
             fix=f"choose one of {', '.join(METHODS)}",
         )
     if method == "auto":
-        # The best method the data allows: the motion-guided smoother.
-        return "smoother"
+        # The best method the data allows: with attitude, undo the lever arm first.
+        return "imu" if survey.has_attitude else "smoother"
+    if method == "imu" and not survey.has_attitude:
+        raise SurveyError(
+            "method 'imu' needs attitude columns (roll, pitch, heading in degrees)",
+            path=getattr(survey, "source", None),
+            fix="name them with --roll-col/--pitch-col/--heading-col, or use --method smoother",
+        )
     return method
 
 
@@ -130,7 +146,16 @@ def _on_fixes(func, survey):
     return east, north
 
 
-def correct(survey, method="auto", *, order=None, window="rectangular", motion=None):
+def correct(
+    survey,
+    method="auto",
+    *,
+    order=None,
+    window="rectangular",
+    motion=None,
+    antenna_height=None,
+    antenna_offset=None,
+):
     """Correct the GPS positions of a survey.
 
     Parameters
@@ -150,15 +175,30 @@ def correct(survey, method="auto", *, order=None, window="rectangular", motion=N
           HMM decodes the motion, then LPF-6 runs on forward segments and
           LPF-2 on detours and turns, windows truncated at segment boundaries;
         * ``smoother``: a Kalman/RTS smoother whose dynamics follow the decoded
-          motion (:mod:`processing.smoother`), robust to outliers and gaps;
-        * ``auto`` (default): the best method the data allows.
+          motion (:mod:`processing.smoother`), robust to outliers and gaps. Given
+          ``antenna_height`` and an elevation column (and no IMU), it first takes out
+          the along-track tilt, pitch estimated from the elevation profile
+          (:func:`processing.track_frames.attitude_from_track`); roll on a
+          cross-slope cannot be seen without attitude and stays;
+        * ``imu``: the lever-arm (tilt) correction from measured attitude
+          (ground = antenna − R·offset, :mod:`processing.orientation`), then the
+          motion-guided smoother on what it leaves; the motion model then no
+          longer mistakes tilt for detours;
+        * ``auto`` (default): the best method the data allows: ``imu`` when the
+          survey has roll, pitch and heading, else ``smoother``.
     order : int, optional
         Filter order (number of samples besides the current one).
     window : {"rectangular", "triangular", "hamming"}
         Low-pass window (``lpf`` and ``hmm``).
     motion : dict, optional
-        Parameters of :class:`processing.motion.CartMotionHMM` (``hmm`` and
-        ``smoother``), e.g. ``{"step": 0.05, "pass_spacing": 0.5}``.
+        Parameters of :class:`processing.motion.CartMotionHMM` (``hmm``,
+        ``smoother`` and ``imu``), e.g. ``{"step": 0.05, "pass_spacing": 0.5}``.
+    antenna_height : float, optional
+        Height of the GPS antenna above the ground point along the mast (m), for
+        ``imu``; required there.
+    antenna_offset : sequence of 3 floats or str, optional
+        Further antenna offset forward, left and up in the cart frame (m), as
+        ``(fwd, left, up)`` or ``"FWD,LEFT,UP"``.
 
     Returns
     -------
@@ -193,6 +233,12 @@ def correct(survey, method="auto", *, order=None, window="rectangular", motion=N
         k = DEFAULT_ORDER if order is None else order
         east, north = _on_fixes(lambda v: filters.linear_predictive(v, k), survey)
         params.update(order=k)
+    elif resolved == "imu":
+        return _imu(survey, params, motion=motion, height=antenna_height, offset=antenna_offset)
+    elif resolved == "smoother" and antenna_height is not None and _track_tilt_usable(survey):
+        return _track_tilt(
+            survey, params, motion=motion, height=antenna_height, offset=antenna_offset
+        )
     elif resolved in ("hmm", "smoother"):
         try:
             return _motion_guided(survey, resolved, params, window=window, motion=motion)
@@ -206,11 +252,14 @@ def correct(survey, method="auto", *, order=None, window="rectangular", motion=N
     return Correction(east, north, resolved, params)
 
 
-def _fit_motion(survey, motion):
+def _fit_motion(survey, motion, easting=None, northing=None):
     from .motion import CartMotionHMM
 
     model = CartMotionHMM(**(motion or {}))
-    return model.fit(survey.easting, survey.northing)
+    return model.fit(
+        survey.easting if easting is None else easting,
+        survey.northing if northing is None else northing,
+    )
 
 
 def _segment_ids(model, n):
@@ -220,31 +269,39 @@ def _segment_ids(model, n):
     return seg
 
 
-def _motion_guided(survey, method, params, *, window, motion):
-    """The ``hmm`` and ``smoother`` methods: decode the motion, then filter by segment."""
-    model = _fit_motion(survey, motion)
+def _motion_guided(
+    survey, method, params, *, window, motion, easting=None, northing=None, min_misfit=MIN_MISFIT
+):
+    """The ``hmm`` and ``smoother`` methods: decode the motion, then filter by segment.
+
+    ``easting``/``northing`` replace the survey's fixes when given (the ``imu``
+    method passes the lever-arm-corrected track).
+    """
+    e_in = survey.easting if easting is None else np.asarray(easting, float)
+    n_in = survey.northing if northing is None else np.asarray(northing, float)
+    model = _fit_motion(survey, motion, e_in, n_in)
     n = len(survey)
-    ok = survey.has_fix
+    ok = survey.has_fix & np.isfinite(e_in) & np.isfinite(n_in)
     states = np.asarray(model.states_, dtype=object)
     seg = _segment_ids(model, n)
     east = np.full(n, np.nan)
     north = np.full(n, np.nan)
     if method == "hmm":
         orders = np.array([HMM_ORDERS.get(k, 2) for k in states[ok]])
-        east[ok] = segment_lowpass(survey.easting[ok], seg[ok], orders, window)
-        north[ok] = segment_lowpass(survey.northing[ok], seg[ok], orders, window)
+        east[ok] = segment_lowpass(e_in[ok], seg[ok], orders, window)
+        north[ok] = segment_lowpass(n_in[ok], seg[ok], orders, window)
         params.update(orders=HMM_ORDERS, window=window)
     else:
         q, reset, free = _smoother_dynamics(states[ok], seg[ok], model)
         sigma = float(model.sigma_)
         east[ok], north[ok], loosened = adaptive_track_smooth(
-            survey.easting[ok],
-            survey.northing[ok],
+            e_in[ok],
+            n_in[ok],
             sigma=sigma,
             process=q,
             reset=reset,
             free_process=free,
-            min_misfit=MIN_MISFIT,
+            min_misfit=min_misfit,
         )
         params.update(sigma=sigma, radius=SMOOTHER_RADIUS, loosened_fixes=int(loosened.sum()))
     params.update(
@@ -270,3 +327,98 @@ def _smoother_dynamics(states, seg, model):
     reset[change] = (2 * step) ** 2
     free = (step**2 / turn_radius) ** 2
     return q, reset, free
+
+
+def _imu(survey, params, *, motion, height, offset):
+    """Lever-arm correction from measured attitude, then the motion-guided smoother."""
+    from .orientation import attitude_from_euler, lever_arm_correction, mast_offset, smooth_attitude
+
+    if height is None:
+        raise SurveyError(
+            "method 'imu' needs the antenna height above the ground point",
+            path=getattr(survey, "source", None),
+            fix="pass --antenna-height M (and --antenna-offset FWD,LEFT,UP if the antenna is "
+            "not on the mast axis)",
+        )
+    roll, pitch, heading = (np.asarray(survey.get(r), dtype=float) for r in ATTITUDE)
+    known = np.isfinite(roll) & np.isfinite(pitch) & np.isfinite(heading)
+    if known.sum() < 2:
+        raise SurveyError(
+            f"only {int(known.sum())} rows carry a complete attitude (roll, pitch, heading)",
+            path=getattr(survey, "source", None),
+            fix="check the attitude columns, or use --method smoother",
+        )
+    idx = np.arange(len(survey))
+    if not known.all():
+        # rows without attitude take it from their neighbours, by slerp over row order
+        from .orientation import interpolate_attitude
+
+        rot_known = attitude_from_euler(roll[known], pitch[known], heading[known])
+        rot, _ = interpolate_attitude(idx[known], rot_known, idx, outside="mask")
+    else:
+        rot = attitude_from_euler(roll, pitch, heading)
+    rot = smooth_attitude(rot, order=IMU_SMOOTHING_ORDER)
+    arm = mast_offset(float(height), offset)
+    up = survey.get("elevation")
+    up = np.zeros(len(survey)) if up is None else np.nan_to_num(np.asarray(up, float))
+    ground_e, ground_n, _ = lever_arm_correction(survey.easting, survey.northing, up, rot, arm)
+    params.update(
+        antenna_height=float(height),
+        antenna_offset_frd=[float(v) for v in arm],
+        attitude_smoothing_order=IMU_SMOOTHING_ORDER,
+        rows_without_attitude=int((~known).sum()),
+    )
+    result = _motion_guided(
+        survey,
+        "smoother",
+        params,
+        window="rectangular",
+        motion=motion,
+        easting=ground_e,
+        northing=ground_n,
+        min_misfit=MIN_MISFIT_IMU,
+    )
+    result.method = "imu"
+    result.parameters["method"] = "imu"
+    return result
+
+
+def _elevation_noise(survey):
+    """Robust per-fix noise (m) of the elevation: MAD of second differences / sqrt(6)."""
+    up = survey.get("elevation")
+    if up is None:
+        return np.inf
+    z = np.asarray(up, float)[survey.has_fix]
+    d2 = np.diff(z[np.isfinite(z)], 2)
+    if d2.size < 10:
+        return np.inf
+    return float(1.4826 * np.median(np.abs(d2 - np.median(d2))) / np.sqrt(6))
+
+
+def _track_tilt_usable(survey):
+    return _elevation_noise(survey) < TRACK_TILT_MAX_NOISE
+
+
+def _track_tilt(survey, params, *, motion, height, offset):
+    """Partial tilt correction without an IMU: pitch from the elevation track, roll 0."""
+    from .orientation import euler_from_attitude
+    from .track_frames import attitude_from_track
+
+    first = _motion_guided(survey, "smoother", dict(params), window="rectangular", motion=motion)
+    ok = np.isfinite(first.easting) & np.isfinite(first.northing)
+    up = np.asarray(survey.get("elevation"), float)
+    ok &= np.isfinite(up)
+    pitch = np.full(len(survey), np.nan)
+    heading = np.full(len(survey), np.nan)
+    rot = attitude_from_track(first.easting[ok], first.northing[ok], up[ok])
+    _, pitch[ok], heading[ok] = euler_from_attitude(rot)
+    tilted = dataclasses.replace(
+        survey,
+        fixes=survey.fixes.assign(roll=np.where(ok, 0.0, np.nan), pitch=pitch, heading=heading),
+    )
+    params["tilt"] = "pitch from the elevation profile, roll unknown (0)"
+    params["elevation_noise"] = _elevation_noise(survey)
+    result = _imu(tilted, params, motion=motion, height=height, offset=offset)
+    result.method = "smoother"
+    result.parameters["method"] = "smoother"
+    return result
