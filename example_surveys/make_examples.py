@@ -30,6 +30,7 @@ TARGETS = (
 
 
 def survey():
+    """The example survey, simulated."""
     return realistic_survey(
         sigma2=1e-4,
         seed=1,
@@ -46,6 +47,7 @@ def survey():
 
 
 def write_csv(sim):
+    """The survey, its truth and its targets as CSV."""
     data = sim.data.copy()
     data.insert(
         3,
@@ -63,7 +65,7 @@ def write_csv(sim):
 
 
 def write_xyz(sim):
-    """Geosoft XYZ: `/` header, one `Line N` block per pass, `*` dummies where a value is missing."""
+    """Geosoft XYZ: `/` header, one `Line N` block per pass, `*` where a value is missing."""
     data = sim.data
     names = ["X", "Y", "Z", "TIME", "EM61", "MAG", "ROLL", "PITCH", "HEADING"]
     cols = ["easting", "northing", "elevation", "time", "EM61", "MAG", "roll", "pitch", "heading"]
@@ -128,6 +130,7 @@ def write_nmea(sim):
 
 
 def main():
+    """Write every example file."""
     sim = survey()
     write_csv(sim)
     write_xyz(sim)
