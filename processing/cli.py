@@ -215,11 +215,15 @@ def _cmd_study(args):
     for name in sidecars:
         _check_new_output(folder / name, args.overwrite)
     if args.name == "gps-filters":
-        study = studies.gps_filter_study(realizations=args.realizations, seed=args.seed)
+        study = studies.gps_filter_study(
+            realizations=args.realizations, seed=args.seed, scheduler=args.scheduler
+        )
         findings = studies.check_report_findings(study)
         report = findings[["finding", "holds"]]
     else:
-        study = studies.motion_study(realizations=args.realizations, seed=args.seed)
+        study = studies.motion_study(
+            realizations=args.realizations, seed=args.seed, scheduler=args.scheduler
+        )
         report = study.crossover()
     written = study.to_csv(out)
     with pd.option_context("display.width", 120, "display.max_columns", 20):
@@ -337,6 +341,13 @@ def build_parser():
     p = sub.add_parser("study", help="run one of the report's Monte Carlo studies")
     p.add_argument("name", choices=STUDIES, metavar="STUDY", help=f"one of: {', '.join(STUDIES)}")
     p.add_argument("--realizations", type=_positive_int, default=100)
+    p.add_argument(
+        "--scheduler",
+        default=None,
+        metavar="ADDRESS",
+        help="run the tasks on a dask.distributed cluster (tcp://HOST:PORT); "
+        "default: Dask's local scheduler on this machine's cores",
+    )
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--out", required=True, help="output CSV (tidy table)")
     p.add_argument("--overwrite", action="store_true", help="replace existing outputs")

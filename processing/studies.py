@@ -379,22 +379,83 @@ def run_filter_task(task):
     return {"summary": summary, "by_measurement": by_measurement}
 
 
-def _map_tasks(func, tasks, scheduler, progress, desc="filter study"):
-    """Apply ``func`` to every task, in order: the hook where a scheduler plugs in.
+#: Where study tasks run: Dask's local schedulers by name, or a dask.distributed address.
+LOCAL_SCHEDULERS = ("processes", "threads", "sync")
 
-    With ``scheduler=None`` the tasks run one after the other in this process, with a
-    ``tqdm.auto`` progress bar unless ``progress`` is False. The tasks are pure and
-    independently seeded, so handing them to Dask changes nothing in the results.
+
+def _map_tasks(func, tasks, scheduler, progress, desc="filter study"):
+    """Apply ``func`` to every task through Dask, results in task order.
+
+    Parameters
+    ----------
+    func : callable
+        A pure function of one task (module level, so that it pickles).
+    tasks : list
+        Independent, self-seeded tasks: where they run changes nothing in the results.
+    scheduler : None, str or distributed.Client
+        ``None`` or ``"processes"``: Dask's local multiprocessing scheduler over the
+        machine's cores; ``"threads"`` or ``"sync"``: Dask's other local schedulers;
+        ``"tcp://HOST:PORT"`` (or a ``dask.distributed.Client``): that cluster.
+    progress : bool
+        A ``tqdm.auto`` bar that advances as tasks finish.
+    desc : str
+        Label of the progress bar.
     """
-    if scheduler is not None:
-        raise SurveyError(
-            f"scheduler={scheduler!r}: running the study on a scheduler is not yet available",
-            fix="pass scheduler=None to run it in this process",
-        )
     from tqdm.auto import tqdm
 
-    return [func(task) for task in tqdm(tasks, desc=desc, disable=not progress)]
+    bar = tqdm(total=len(tasks), desc=desc, disable=not progress)
+    try:
+        if scheduler is None or scheduler in LOCAL_SCHEDULERS:
+            return _map_local(func, tasks, scheduler or "processes", bar)
+        return _map_distributed(func, tasks, scheduler, bar)
+    finally:
+        bar.close()
 
+
+def _map_local(func, tasks, scheduler, bar):
+    import os
+
+    import dask
+    from dask.callbacks import Callback
+
+    if len(tasks) <= 1 or scheduler == "sync":
+        scheduler, workers = "sync", 1
+    else:
+        workers = min(len(tasks), os.cpu_count() or 1)
+
+    class _Tick(Callback):
+        def _posttask(self, key, result, dsk, state, worker_id):
+            bar.update(1)
+
+    jobs = [dask.delayed(func, pure=False)(task) for task in tasks]
+    with _Tick():
+        return list(dask.compute(*jobs, scheduler=scheduler, num_workers=workers))
+
+
+def _map_distributed(func, tasks, scheduler, bar):
+    try:
+        from distributed import Client, as_completed
+    except ImportError:  # pragma: no cover - the extra is installed by make test
+        raise SurveyError(
+            f"scheduler={scheduler!r} needs dask.distributed",
+            fix="pip install 'cartgps[distributed]'",
+        ) from None
+    own = not isinstance(scheduler, Client)
+    try:
+        client = Client(scheduler, timeout="20s") if own else scheduler
+    except OSError as exc:
+        raise SurveyError(
+            f"cannot reach the Dask scheduler at {scheduler} ({exc})",
+            fix="start it (dask scheduler; dask worker ADDRESS) or check the address",
+        ) from None
+    try:
+        futures = client.map(func, tasks, pure=False)
+        for _ in as_completed(futures):
+            bar.update(1)
+        return client.gather(futures)
+    finally:
+        if own:
+            client.close()
 
 def _nearest(values, target):
     values = np.asarray(sorted(set(values)), dtype=float)
@@ -514,8 +575,9 @@ def gps_filter_study(
         Filter orders (even).
     windows : sequence of str
         Low-pass windows (:data:`processing.filters.WINDOWS`).
-    scheduler : None
-        Where the tasks run; None runs them in this process (Dask comes later).
+    scheduler : None, str or distributed.Client
+        Where the tasks run (see :data:`LOCAL_SCHEDULERS`): None for Dask's local
+        scheduler on this machine's cores, ``"tcp://HOST:PORT"`` for a cluster.
     progress : bool
         Show a ``tqdm`` progress bar over the tasks.
 
@@ -829,8 +891,9 @@ def motion_study(
         Correction methods (default LPF-6, ``hmm``, ``smoother``).
     survey : dict, optional
         Extra arguments of :func:`processing.simulate.realistic_survey`.
-    scheduler : None
-        Where the tasks run; None runs them in this process.
+    scheduler : None, str or distributed.Client
+        Where the tasks run (see :data:`LOCAL_SCHEDULERS`): None for Dask's local
+        scheduler on this machine's cores, ``"tcp://HOST:PORT"`` for a cluster.
     progress : bool
         Show a progress bar over the tasks.
 

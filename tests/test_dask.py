@@ -1,0 +1,177 @@
+"""Studies on Dask: the local scheduler and a real dask.distributed cluster on loopback."""
+
+import os
+import socket
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pandas as pd
+import pytest
+
+from processing.studies import gps_filter_study, motion_study
+
+BIN = Path(sys.executable).parent
+
+
+def free_port():
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+@pytest.fixture(scope="module")
+def cluster(tmp_path_factory):
+    """`dask scheduler` and two `dask worker` processes, on 127.0.0.1 only."""
+    logs = tmp_path_factory.mktemp("dask")
+    port = free_port()
+    address = f"tcp://127.0.0.1:{port}"
+    env = {**os.environ, "TQDM_DISABLE": "1"}
+    files = [open(logs / name, "w") for name in ("scheduler.log", "worker0.log", "worker1.log")]
+    procs = [
+        subprocess.Popen(
+            [
+                BIN / "dask",
+                "scheduler",
+                "--host",
+                "127.0.0.1",
+                "--port",
+                str(port),
+                "--no-dashboard",
+            ],
+            stdout=files[0],
+            stderr=subprocess.STDOUT,
+            env=env,
+        )
+    ]
+    for i in range(2):
+        procs.append(
+            subprocess.Popen(
+                [
+                    BIN / "dask",
+                    "worker",
+                    address,
+                    "--nthreads",
+                    "1",
+                    "--nworkers",
+                    "1",
+                    "--host",
+                    "127.0.0.1",
+                    "--no-dashboard",
+                    "--name",
+                    f"w{i}",
+                ],
+                stdout=files[1 + i],
+                stderr=subprocess.STDOUT,
+                env=env,
+            )
+        )
+    from distributed import Client
+
+    deadline = time.monotonic() + 60
+    while True:
+        try:
+            with Client(address, timeout="5s") as client:
+                if len(client.scheduler_info()["workers"]) == 2:
+                    break
+        except OSError:
+            pass
+        if time.monotonic() > deadline:
+            for p in procs:
+                p.kill()
+            for f in files:
+                f.close()
+            pytest.fail("the loopback Dask cluster did not come up in 60 s")
+        time.sleep(0.5)
+    yield address
+    for p in procs:
+        p.terminate()
+    for p in procs:
+        p.wait(timeout=30)
+    for f in files:
+        f.close()
+    for f in files:
+        f.close()
+
+
+def tasks_seen_by(address, prefix):
+    from distributed import Client
+
+    with Client(address, timeout="10s") as client:
+        return client.run_on_scheduler(
+            lambda dask_scheduler: sum(
+                len(tp.all_durations) > 0 or sum(tp.state_counts.values()) > 0
+                for name, tp in dask_scheduler.task_prefixes.items()
+                if name.startswith(prefix)
+            )
+        )
+
+
+def test_cli_study_on_a_cluster_equals_the_local_run(cluster, tmp_path):
+    env = {**os.environ, "TQDM_DISABLE": "1"}
+    base = [
+        sys.executable,
+        "-m",
+        "processing.cli",
+        "study",
+        "gps-filters",
+        "--realizations",
+        "6",
+        "--seed",
+        "3",
+    ]
+    remote = subprocess.run(
+        [*base, "--scheduler", cluster, "--out", tmp_path / "remote.csv"],
+        capture_output=True,
+        text=True,
+        env=env,
+    )
+    assert remote.returncode == 0, remote.stderr
+    local = subprocess.run(
+        [*base, "--out", tmp_path / "local.csv"], capture_output=True, text=True, env=env
+    )
+    assert local.returncode == 0, local.stderr
+    for stem in ("", "_by_measurement", "_best_order"):
+        pd.testing.assert_frame_equal(
+            pd.read_csv(tmp_path / f"remote{stem}.csv"), pd.read_csv(tmp_path / f"local{stem}.csv")
+        )
+    assert tasks_seen_by(cluster, "run_filter_task") >= 1
+
+
+def test_motion_study_is_scheduler_independent(cluster):
+    kw = dict(realizations=2, variances=[1e-5, 1e-3], seed=7, progress=False)
+    on_cluster = motion_study(scheduler=cluster, **kw)
+    here = motion_study(scheduler="sync", **kw)
+    pd.testing.assert_frame_equal(on_cluster.realizations, here.realizations)
+
+
+@pytest.mark.parametrize("scheduler", [None, "threads", "sync"])
+def test_local_schedulers_agree(scheduler):
+    kw = dict(
+        realizations=3,
+        paths=["line", "arc-1/2"],
+        variances=[0.1],
+        correlations=[0.5],
+        orders=[2, 6],
+        progress=False,
+        seed=1,
+    )
+    reference = gps_filter_study(scheduler="sync", **kw).summary
+    pd.testing.assert_frame_equal(gps_filter_study(scheduler=scheduler, **kw).summary, reference)
+
+
+def test_unreachable_scheduler_is_a_clear_error():
+    from processing import SurveyError
+
+    port = free_port()  # nothing listens there
+    with pytest.raises(SurveyError, match="cannot reach the Dask scheduler"):
+        gps_filter_study(
+            realizations=2,
+            paths=["line"],
+            variances=[0.1],
+            correlations=[0.0],
+            orders=[2],
+            progress=False,
+            scheduler=f"tcp://127.0.0.1:{port}",
+        )

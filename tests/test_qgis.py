@@ -1,0 +1,164 @@
+"""The GeoPackage in a real client: Debian's QGIS 3.22 LTR (python3-qgis), offscreen."""
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pyogrio
+import pytest
+
+from processing import read_survey, write_geopackage
+from processing.export import VECTOR_LAYERS, read_geopackage
+from processing.gridding import NODATA
+from processing.pipeline import process_survey
+from processing.sensors import BuriedTarget
+from processing.simulate import realistic_survey
+
+CHECK = Path(__file__).resolve().parent / "qgis" / "check_geopackage.py"
+TARGETS = (
+    BuriedTarget(2.0, 0.75, 0.6, 10.0, 40.0, 90.0, 90.0, 0.5),
+    BuriedTarget(4.5, 1.75, 0.5, 8.0, 30.0, 45.0, 0.0, 0.4),
+)
+
+
+@pytest.fixture(scope="module")
+def processed(tmp_path_factory):
+    """A simulated survey in EPSG:32616 run through `cartgps process` as a user would."""
+    folder = tmp_path_factory.mktemp("qgis")
+    sim = realistic_survey(
+        sigma2=1e-5, seed=11, azimuth=40.0, origin=(500300.0, 4400800.0), targets=TARGETS
+    )
+    src = folder / "survey.csv"
+    sim.data.to_csv(src, index=False)
+    out = folder / "survey.gpkg"
+    args = [
+        sys.executable,
+        "-m",
+        "processing.cli",
+        "process",
+        str(src),
+        "--crs",
+        "EPSG:32616",
+        "--emi-channel",
+        "EM61",
+        "--emi-height",
+        "0.4",
+        "--mag-channel",
+        "MAG",
+        "--mag-height",
+        "0.3",
+        "--field-inclination",
+        "65",
+        "--field-declination",
+        "2",
+        "--spacing",
+        "0.1",
+        "--out",
+        str(out),
+    ]
+    run = subprocess.run(
+        args, capture_output=True, text=True, env={**os.environ, "TQDM_DISABLE": "1"}
+    )
+    assert run.returncode == 0, run.stderr
+    return out, src, sim
+
+
+def qgis_report(out, artifacts, cogs=()):
+    env = {**os.environ, "QT_QPA_PLATFORM": "offscreen"}
+    png = artifacts / "qgis_render.png"
+    run = subprocess.run(
+        ["/usr/bin/python3", str(CHECK), str(out), str(png), *map(str, cogs)],
+        capture_output=True,
+        text=True,
+        env=env,
+        timeout=300,
+    )
+    assert run.returncode == 0, run.stderr
+    # QGIS's stderr may only carry Qt's note about XDG_RUNTIME_DIR, never a warning
+    noise = [line for line in run.stderr.splitlines() if line and "XDG_RUNTIME_DIR" not in line]
+    return json.loads(run.stdout), noise, png
+
+
+def test_opens_in_qgis_322_styled_without_warnings(processed, artifacts):
+    out, _, sim = processed
+    cogs = sorted(out.parent.glob("survey_grid_*.tif"))
+    assert [c.name for c in cogs] == ["survey_grid_em61.tif", "survey_grid_mag.tif"]
+    report, noise, png = qgis_report(out, artifacts, cogs)
+    assert report["qgis"].startswith("3.22")
+    assert noise == [] and report["messages"] == []
+    layers = report["layers"]
+    assert set(VECTOR_LAYERS) <= set(layers)
+    counts = {"fixes": len(sim.data), "track_raw": 6, "track_corrected": 6}
+    for name in VECTOR_LAYERS:
+        info = layers[name]
+        assert info["valid"] and info["crs"] == "EPSG:32616", (name, info)
+        assert name in info["db_styles"], name  # the default style came from layer_styles
+        if name in counts:
+            assert info["features"] == counts[name], name
+    assert layers["fixes"]["renderer"] == "categorizedSymbol"
+    assert layers["fixes"]["renderer_attribute"] == "motion_state"
+    assert layers["segments"]["renderer_attribute"] == "kind"
+    assert layers["dipole_fits"]["labels"] is True
+    assert layers["dipole_fits"]["features"] >= 2 and layers["segments"]["features"] > 6
+    for table, info in report["rasters"].items():
+        assert info["valid"] and info["crs"] == "EPSG:32616", table
+        assert info["has_nodata"] and info["nodata"] == NODATA
+    assert set(report["rasters"]) == {"grid_em61", "grid_mag"}
+    for info in report["cogs"].values():
+        assert info["valid"] and info["renderer"] == "singlebandpseudocolor"  # the .qml sidecar
+    assert report["rendered"] and png.stat().st_size > 10_000
+
+
+def test_round_trip_gives_back_every_attribute(processed):
+    out, src, _ = processed
+    back = read_geopackage(out)
+    original = read_survey(src, crs="EPSG:32616")
+    pd.testing.assert_frame_equal(back.survey.table, original.table, check_dtype=False)
+    np.testing.assert_array_equal(back.survey.has_fix, original.has_fix)
+    np.testing.assert_allclose(back.survey.easting, original.easting)
+    assert back.survey.crs.to_epsg() == 32616
+    fixes = pyogrio.read_dataframe(out, layer="fixes")
+    np.testing.assert_allclose(back.correction.easting, fixes["easting"])
+    assert list(back.correction.motion_state) == list(fixes["motion_state"])
+    assert back.correction.method == back.metadata["parameters"]["method"]
+    assert back.metadata["input_sha256"] and back.metadata["cartgps_version"]
+    assert set(back.grids) == {"EM61", "MAG"}
+    assert back.grids["EM61"].values.shape[0] > 10
+    assert np.isnan(back.grids["EM61"].values).any()  # masked cells come back as NaN
+    fits = pyogrio.read_dataframe(out, layer="dipole_fits", read_geometry=False)
+    pd.testing.assert_frame_equal(back.fits, fits)
+    assert {"depth", "depth_sd", "misfit", "coherence", "kind", "channel"} <= set(back.fits)
+
+
+def test_reexport_of_a_read_geopackage_is_identical(processed, tmp_path):
+    out, _, _ = processed
+    back = read_geopackage(out)
+    again = write_geopackage(
+        tmp_path / "again.gpkg",
+        back.survey,
+        back.correction,
+        back.grids,
+        back.fits,
+        anomalies=back.anomalies,
+    )
+    a = pyogrio.read_dataframe(out, layer="fixes")
+    b = pyogrio.read_dataframe(again, layer="fixes")
+    pd.testing.assert_frame_equal(a, b)
+
+
+def test_grids_in_qgis_match_what_was_gridded(processed):
+    import rasterio
+
+    out, _, _ = processed
+    back = read_geopackage(out)
+    with rasterio.open(out.parent / "survey_grid_em61.tif") as cog:
+        values = cog.read(1)
+        assert cog.nodata == NODATA and cog.crs.to_epsg() == 32616
+    grid = back.grids["EM61"]
+    np.testing.assert_allclose(
+        np.where(values == NODATA, np.nan, values), grid.values, rtol=1e-6, equal_nan=True
+    )
