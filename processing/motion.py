@@ -22,12 +22,10 @@ from scipy import ndimage
 
 from .errors import SurveyError, TooFewFixesError, ValueRangeError
 from .hmm import (
-    _BLOCK,
     _NO_TABLE,
-    _forward_kernel,
+    _decode_chains,
+    _emission_classes,
     _Graph,
-    _posterior_kernel,
-    _viterbi_kernel,
     forward_backward,
     viterbi,
 )
@@ -339,7 +337,7 @@ class CartMotionHMM:
         uneven ground, wheel slip, changes of speed).
     posterior : bool
         Whether ``fit`` also runs forward-backward for ``posterior_`` and
-        ``log_likelihood_`` (about three times the cost of Viterbi alone).
+        ``log_likelihood_`` (a few times the cost of Viterbi alone).
 
     Attributes
     ----------
@@ -602,16 +600,16 @@ class CartMotionHMM:
         # model term, proportional to the expected step's length.
         var = 2 * self.sigma_**2 + (p["step_spread"] * np.hypot(mean[:, 0], mean[:, 1])) ** 2
         self._gauss = (np.ascontiguousarray(mean), 0.5 / var, -np.log(2 * np.pi * var))
+        # States that share an expected step share their Gaussian: evaluate each once.
+        self._classes = _emission_classes(*self._gauss)
 
     def _decode(self, observed, step_starts, step_stops, starts, stops, valid):
         n = valid.size
-        g = self._graph
-        model = (_NO_TABLE.reshape(0, self.n_states_), observed, *self._gauss)
-        back = np.zeros((n, self.n_states_), dtype=g.back_dtype)
-        path, chain_logp = _viterbi_kernel(
-            self._log_start, g.ptr, g.src, g.logp, *model, step_starts, step_stops, back
-        )
-        del back
+        model = (_NO_TABLE.reshape(0, self.n_states_), observed, *self._classes)
+        path, chain_logp, chain_ll, post = _decode_chains(
+            self._graph, self._log_start, model, step_starts, step_stops, n,
+            self._kind, len(MOTION_KINDS), posterior=self.posterior,
+        )  # fmt: skip
         self.viterbi_log_prob_ = float(chain_logp.sum())
         state = np.full(n, -1, dtype=np.int64)
         has_step = np.zeros(n, dtype=bool)
@@ -633,28 +631,7 @@ class CartMotionHMM:
             self.posterior_ = None
             self.log_likelihood_ = None
             return
-        ckpt = np.empty((n // _BLOCK + 1, self.n_states_))
-        chain_ll = _forward_kernel(
-            self._log_start, g.ptr, g.src, g.logp, *model, step_starts, step_stops, ckpt
-        )
         self.log_likelihood_ = float(chain_ll.sum())
-        post = np.zeros((n, len(MOTION_KINDS)))
-        _posterior_kernel(
-            self._log_start,
-            g.ptr,
-            g.src,
-            g.logp,
-            g.sptr,
-            g.dst,
-            g.slogp,
-            *model,
-            step_starts,
-            step_stops,
-            ckpt,
-            chain_ll,
-            self._kind,
-            post,
-        )
         post[last] = post[last - 1]
         post[~(has_step | np.isin(np.arange(n), last))] = np.nan
         self.posterior_ = pd.DataFrame(post, columns=list(MOTION_KINDS))

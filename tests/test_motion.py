@@ -223,3 +223,44 @@ def _plot_segments(east, north, hmm, path):
     fig.savefig(path, dpi=120)
     plt.close(fig)
     assert path.stat().st_size > 10_000
+
+
+def cart_model_reference(hmm, east, north):
+    """hmmlearn on the fitted cart model: its start, transitions and Gaussian emission table."""
+    from hmmlearn.base import BaseHMM
+
+    class TableHMM(BaseHMM):
+        def __init__(self, table):
+            super().__init__(n_components=table.shape[1], implementation="log")
+            self.table = table
+
+        def _compute_log_likelihood(self, X):
+            return self.table[X[:, 0].astype(int)]
+
+    g = hmm._graph
+    log_trans = np.full((hmm.n_states_, hmm.n_states_), -np.inf)
+    log_trans[g.src, np.repeat(np.arange(hmm.n_states_), np.diff(g.ptr))] = g.logp
+    steps = np.column_stack([np.diff(east), np.diff(north)])
+    mean, inv2var, lognorm = hmm._gauss
+    d2 = ((steps[:, None, :] - mean[None]) ** 2).sum(axis=2)
+    model = TableHMM(lognorm[None, :] - d2 * inv2var[None, :])
+    model.startprob_ = np.exp(hmm._log_start)
+    model.transmat_ = np.exp(log_trans)
+    return model, np.arange(len(steps))[:, None]
+
+
+@pytest.mark.parametrize("sigma2", [1e-6, 1e-4])
+def test_cart_model_matches_hmmlearn(sigma2):
+    sim = realistic_survey(sigma2=sigma2, seed=1)
+    east, north = sim.data["easting"].to_numpy(), sim.data["northing"].to_numpy()
+    hmm = CartMotionHMM().fit(east, north)
+    model, x = cart_model_reference(hmm, east, north)
+    ref_lp, _ = model.decode(x, algorithm="viterbi")
+    ref_ll, ref_post = model.score_samples(x)
+    # Same model, different summation orders: 1e-8 relative is ~1e5 ulps of slack.
+    assert hmm.viterbi_log_prob_ == pytest.approx(ref_lp, rel=1e-8)
+    assert hmm.log_likelihood_ == pytest.approx(ref_ll, rel=1e-8)
+    kinds = np.zeros((len(x), len(MOTION_KINDS)))
+    for k, kind in enumerate(MOTION_KINDS):
+        kinds[:, k] = ref_post[:, hmm.state_kinds_ == kind].sum(axis=1)
+    np.testing.assert_allclose(hmm.posterior_.to_numpy()[:-1], kinds, atol=1e-8)
