@@ -81,6 +81,8 @@ def main(n=N_FIXES):
 
     t_vit, hmm = best_time(lambda: CartMotionHMM(posterior=False).fit(e, nn))
     t_fit, full = best_time(lambda: CartMotionHMM().fit(e, nn))
+    # posteriors are computed when first read: time that too, for the whole picture
+    t_post, _ = best_time(lambda: CartMotionHMM().fit(e, nn).posterior_)
 
     t_ref, ref_lp, same = time_hmmlearn(hmm, e, nn)
 
@@ -104,8 +106,12 @@ def main(n=N_FIXES):
         f"  ratio {t_ref / t_vit:5.1f}x"
     )
     print(
-        f"CartMotionHMM.fit() (+ posteriors):  {t_fit:7.3f} s  {n / t_fit:12,.0f} fixes/s"
+        f"CartMotionHMM().fit():               {t_fit:7.3f} s  {n / t_fit:12,.0f} fixes/s"
         f"  ratio {t_ref / t_fit:5.1f}x"
+    )
+    print(
+        f"fit() then posterior_ (fwd-bwd):     {t_post:7.3f} s  {n / t_post:12,.0f} fixes/s"
+        f"  ratio {t_ref / t_post:5.1f}x"
     )
     print(
         f"same decoded states as hmmlearn: {same:.4%}; log-prob hmmlearn {ref_lp:.6f}, "

@@ -336,8 +336,9 @@ class CartMotionHMM:
         fraction of that step's length (the model term added to the noise:
         uneven ground, wheel slip, changes of speed).
     posterior : bool
-        Whether ``fit`` also runs forward-backward for ``posterior_`` and
-        ``log_likelihood_`` (a few times the cost of Viterbi alone).
+        Whether ``posterior_`` and ``log_likelihood_`` are available. They come
+        from forward-backward (a few times the cost of Viterbi alone), run when
+        either is first read, so a fit that only needs the states pays nothing.
 
     Attributes
     ----------
@@ -418,7 +419,11 @@ class CartMotionHMM:
         self.posterior = posterior
 
     def __getattr__(self, name):
-        # Only reached when normal lookup fails: a learned attribute before fit.
+        # Only reached when normal lookup fails: the posteriors are computed on first use
+        # (fit decodes with Viterbi alone), or a learned attribute is read before fit.
+        if name in ("posterior_", "log_likelihood_") and "_pending" in self.__dict__:
+            self._forward_backward()
+            return self.__dict__[name]
         if name.endswith("_") and not name.startswith("_"):
             raise AttributeError(
                 f"{type(self).__name__} has no {name!r} yet: call fit(easting, northing) first"
@@ -605,10 +610,13 @@ class CartMotionHMM:
 
     def _decode(self, observed, step_starts, step_stops, starts, stops, valid):
         n = valid.size
+        self.__dict__.pop("posterior_", None)
+        self.__dict__.pop("log_likelihood_", None)
+        self.__dict__.pop("_pending", None)
         model = (_NO_TABLE.reshape(0, self.n_states_), observed, *self._classes)
-        path, chain_logp, chain_ll, post = _decode_chains(
+        path, chain_logp, _, _ = _decode_chains(
             self._graph, self._log_start, model, step_starts, step_stops, n,
-            self._kind, len(MOTION_KINDS), posterior=self.posterior,
+            self._kind, len(MOTION_KINDS), posterior=False,
         )  # fmt: skip
         self.viterbi_log_prob_ = float(chain_logp.sum())
         state = np.full(n, -1, dtype=np.int64)
@@ -631,6 +639,15 @@ class CartMotionHMM:
             self.posterior_ = None
             self.log_likelihood_ = None
             return
+        # Forward-backward costs several Viterbi passes: run it when posterior_ is first read.
+        self._pending = (model, step_starts, step_stops, n, has_step, last)
+
+    def _forward_backward(self):
+        model, step_starts, step_stops, n, has_step, last = self.__dict__.pop("_pending")
+        _, _, chain_ll, post = _decode_chains(
+            self._graph, self._log_start, model, step_starts, step_stops, n,
+            self._kind, len(MOTION_KINDS), posterior=True,
+        )  # fmt: skip
         self.log_likelihood_ = float(chain_ll.sum())
         post[last] = post[last - 1]
         post[~(has_step | np.isin(np.arange(n), last))] = np.nan
