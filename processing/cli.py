@@ -21,7 +21,7 @@ from .survey import ROLES
 
 __all__ = ["main", "build_parser"]
 
-STUDIES = ("gps-filters", "motion")
+STUDIES = ("gps-filters", "motion", "dipole-sensitivity")
 
 
 def _positive_int(text):
@@ -211,6 +211,7 @@ def _cmd_study(args):
     sidecars = {
         "gps-filters": [f"{stem}_by_measurement.csv", f"{stem}_best_order.csv"],
         "motion": [f"{stem}_realizations.csv"],
+        "dipole-sensitivity": [],
     }[args.name]
     for name in sidecars:
         _check_new_output(folder / name, args.overwrite)
@@ -220,11 +221,18 @@ def _cmd_study(args):
         )
         findings = studies.check_report_findings(study)
         report = findings[["finding", "holds"]]
-    else:
+    elif args.name == "motion":
         study = studies.motion_study(
             realizations=args.realizations, seed=args.seed, scheduler=args.scheduler
         )
         report = study.crossover()
+    else:
+        study = studies.dipole_sensitivity(
+            realizations=args.realizations, seed=args.seed, scheduler=args.scheduler
+        )
+        report = study.table.pivot_table(
+            index=["model", "simulation", "parameter"], columns="variance", values="rms_error"
+        ).reset_index()
     written = study.to_csv(out)
     with pd.option_context("display.width", 120, "display.max_columns", 20):
         print(report.to_string(index=False))

@@ -193,8 +193,7 @@ def test_progress_bar_runs_without_warnings(capsys):
 
 
 def test_bad_parameters_raise_survey_errors():
-    with pytest.raises(SurveyError, match=r"scheduler='tcp://x:8786'.*not yet.*scheduler=None"):
-        gps_filter_study(realizations=2, paths=["line"], scheduler="tcp://x:8786", progress=False)
+    # an unreachable scheduler is tested in test_dask.py, on loopback only
     with pytest.raises(SurveyError, match=r"orders must be even.*got 5.*use 4 or 6"):
         gps_filter_study(orders=[2, 5], progress=False)
     with pytest.raises(SurveyError, match=r"unknown idealized path 'zigzag'"):
@@ -219,3 +218,52 @@ def test_findings_not_evaluable_on_a_thin_study():
     findings = check_report_findings(thin)
     assert not findings["holds"].any()
     assert findings["evidence"].str.startswith("not evaluable").all()
+
+
+# ----------------------------------------------------------------------------- motion study
+
+
+def test_motion_study_reproduces_the_reports_crossover_and_the_smoother_wins():
+    """Report section 4.4 / Fig. 39: HMM better at low noise, LPF at high; smoother best."""
+    from processing.studies import motion_study
+
+    study = motion_study(realizations=3, variances=[1e-6, 1e-5, 1e-3], seed=2, progress=False)
+    table = study.crossover().set_index("variance")
+    assert bool(table.loc[1e-6, "hmm_beats_lpf"]) and bool(table.loc[1e-5, "hmm_beats_lpf"])
+    assert not bool(table.loc[1e-3, "hmm_beats_lpf"])
+    assert (table["smoother_gain"] > 0).all()  # better than both, at every variance
+    # errors grow with the noise for the report's two methods
+    assert table["lpf"].is_monotonic_increasing
+    assert set(study.summary.columns) >= {"variance", "method", "mean_rms_error", "n"}
+
+
+# ----------------------------------------------------------------------------- dipole study
+
+
+def test_dipole_sensitivity_grows_with_variance_and_meets_the_reports_accuracy():
+    from processing.studies import dipole_sensitivity
+
+    study = dipole_sensitivity(
+        realizations=6,
+        variances=[1e-6, 1e-5, 1e-4, 1e-3],
+        simulations={"emi": [1], "mag": [1]},
+        seed=4,
+        progress=False,
+        scheduler="sync",
+    )
+    t = study.table
+    assert list(t.columns) == [
+        "model",
+        "simulation",
+        "variance",
+        "parameter",
+        "rms_error",
+        "n_kept",
+    ]
+    for (model, parameter), rows in t.groupby(["model", "parameter"]):
+        r = rows.sort_values("variance")["rms_error"].to_numpy()
+        # from the smallest to the largest variance the error must grow (Figs. 9-10)
+        assert r[-1] > r[0], (model, parameter, r)
+    m2 = t.query("model == 'emi' and simulation == 1 and parameter == 'm2' and variance == 1e-4")
+    assert float(m2["rms_error"].iloc[0]) < 0.02 * 20.0  # below 2 % of m2 = 20
+    assert (t["n_kept"] >= 5).all()
