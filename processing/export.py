@@ -51,6 +51,12 @@ VECTOR_LAYERS = (
     "dipole_fits",
 )
 STYLES = Path(__file__).resolve().parent / "styles"
+try:
+    import pyarrow  # noqa: F401
+
+    _HAS_ARROW = True
+except ImportError:  # pragma: no cover - pyarrow is a dependency
+    _HAS_ARROW = False
 
 #: The columns every ``fixes`` layer starts with, before the carried input columns.
 FIXES_COLUMNS = (
@@ -207,40 +213,44 @@ def grid_table_name(channel):
     return f"grid_{safe or 'values'}"
 
 
-def _runs(ok):
-    """(start, stop) of each run of True in a boolean array."""
-    edges = np.flatnonzero(np.diff(np.concatenate([[0], ok.astype(np.int8), [0]])))
-    return list(zip(edges[::2], edges[1::2], strict=True))
-
-
 def _track_layer(survey, east, north, crs):
-    """One (multi)line per survey line, broken where fixes are missing."""
+    """One multi-line per survey line, broken where fixes are missing (vectorised)."""
     import geopandas
     import shapely
 
+    n = len(east)
     ok = np.isfinite(east) & np.isfinite(north)
     line = survey.get("line")
-    labels = np.zeros(len(east), dtype=object) if line is None else np.asarray(line, dtype=object)
-    rows, geoms = [], []
-    # keep survey order: lines in order of first appearance
-    for label in pd.unique(labels):
-        here = labels == label
-        parts = []
-        for a, b in _runs(ok & here):
-            if b - a >= 2:
-                parts.append(np.column_stack([east[a:b], north[a:b]]))
-        if not parts:
-            continue
-        geom = shapely.multilinestrings([shapely.linestrings(p) for p in parts])
-        rows.append(
-            {
-                "line": "" if line is None else str(label),
-                "n_fixes": int((ok & here).sum()),
-                "length_m": float(shapely.length(geom)),
-            }
-        )
-        geoms.append(geom)
-    frame = pd.DataFrame(rows, columns=["line", "n_fixes", "length_m"])
+    if line is None:
+        codes, labels = np.zeros(n, dtype=np.int64), np.array([""], dtype=object)
+    else:
+        # lines in order of first appearance, as the survey ran them
+        codes, labels = pd.factorize(pd.Series(line).astype(str), sort=False)
+        labels = np.asarray(labels, dtype=object)
+    # a part is a run of consecutive fixes of one line; a break wherever either changes
+    idx = np.flatnonzero(ok)
+    cut = np.ones(idx.size, dtype=bool)
+    cut[1:] = (np.diff(idx) != 1) | (codes[idx][1:] != codes[idx][:-1])
+    part = np.cumsum(cut) - 1
+    sizes = np.bincount(part)
+    keep_part = sizes >= 2  # a line needs two points
+    keep = keep_part[part]
+    part_of = part[keep]
+    new_id = np.cumsum(keep_part) - 1
+    coords = np.column_stack([east[idx[keep]], north[idx[keep]]])
+    parts = shapely.linestrings(coords, indices=new_id[part_of])
+    part_line = codes[idx[cut]][keep_part]
+    order = np.argsort(part_line, kind="stable")
+    geoms = shapely.multilinestrings(parts[order], indices=part_line[order])
+    present = np.unique(part_line)
+    n_fixes = np.bincount(codes[ok], minlength=len(labels))[present]
+    frame = pd.DataFrame(
+        {
+            "line": [str(v) for v in labels[present]],
+            "n_fixes": n_fixes.astype(np.int64),
+            "length_m": shapely.length(geoms),
+        }
+    )
     return geopandas.GeoDataFrame(frame, geometry=geoms, crs=crs)
 
 
@@ -322,6 +332,8 @@ def _write_vector(path, name, layer, metadata=None):
         driver="GPKG",
         geometry_type=geometry_type,
         append=False,
+        # GDAL's Arrow write path: the same file, written twice as fast for big layers
+        use_arrow=_HAS_ARROW and len(layer) > 0,
         dataset_options={"VERSION": GPKG_VERSION} if not Path(path).exists() else None,
         dataset_metadata=metadata,
     )

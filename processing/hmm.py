@@ -44,7 +44,7 @@ _BLOCK = 512
 # cart model never holds a T x S float table (8 bytes a cell) in memory.
 
 
-@njit(cache=False)
+@njit(cache=True)
 def _emission_row(t, log_emission, observed, mean, inv2var, lognorm, row):
     """Log-emissions of step t: a row of the table, or Gaussians about each state's mean step."""
     if log_emission.shape[0] > 0:
@@ -58,7 +58,7 @@ def _emission_row(t, log_emission, observed, mean, inv2var, lognorm, row):
     return row
 
 
-@njit(cache=False)
+@njit(cache=True)
 def _logsumexp_step(prev, ptr, src, logp, row, out):
     """out[j] = logsumexp over j's predecessors k of (prev[src[k]] + logp[k]), plus row[j]."""
     for j in range(out.size):
@@ -80,7 +80,7 @@ def _logsumexp_step(prev, ptr, src, logp, row, out):
         out[j] = best + row[j] + (math.log1p(acc) if acc > 0.0 else 0.0)
 
 
-@njit(cache=False)
+@njit(cache=True)
 def _forward_kernel(
     log_start, ptr, src, logp, log_emission, observed, mean, inv2var, lognorm, starts, stops, ckpt
 ):
@@ -115,7 +115,7 @@ def _forward_kernel(
     return chain_ll
 
 
-@njit(cache=False)
+@njit(cache=True)
 def _posterior_kernel(
     log_start,
     ptr,
@@ -244,7 +244,7 @@ else:
         return p * scale if x > _EXP_FLOOR else 0.0
 
 
-@njit(cache=False)
+@njit(cache=True)
 def _class_log_emissions(t, log_emission, observed, mean, inv2var, lognorm, row):
     """Log-emissions of step t per emission class (a table row, or the Gaussians)."""
     if log_emission.shape[0] > 0:
@@ -258,7 +258,7 @@ def _class_log_emissions(t, log_emission, observed, mean, inv2var, lognorm, row)
     return row
 
 
-@njit(cache=False)
+@njit(cache=True)
 def _viterbi_fast(
     log_start,
     s0,
@@ -350,7 +350,7 @@ def _viterbi_fast(
     return path, chain_logp
 
 
-@njit(cache=False)
+@njit(cache=True)
 def _scaled_step(alpha, s0, s1, a0, a1, xstate, xptr, xsrc, xa, emis, cls, out):
     """out[j] = emis[cls[j]] * sum over j's predecessors i of alpha[i] A_ij; returns the sum."""
     n_states = cls.size
@@ -368,7 +368,7 @@ def _scaled_step(alpha, s0, s1, a0, a1, xstate, xptr, xsrc, xa, emis, cls, out):
     return total
 
 
-@njit(cache=False)
+@njit(cache=True)
 def _scaled_emissions(row, emis):
     """Fill ``emis`` with exp(row - max(row)); return max(row), -inf if all are impossible."""
     m = -np.inf
@@ -381,7 +381,7 @@ def _scaled_emissions(row, emis):
     return m
 
 
-@njit(cache=False)
+@njit(cache=True)
 def _forward_fast(
     start,
     start_shift,
@@ -443,7 +443,7 @@ def _forward_fast(
         chain_ll[c] = ll
 
 
-@njit(cache=False)
+@njit(cache=True)
 def _posterior_fast(
     start,
     s0,

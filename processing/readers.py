@@ -313,9 +313,25 @@ def _choose_separator(sample_lines):
     return None  # whitespace
 
 
+class _Lines:
+    """The file's lines, split only when first needed (a big file's head suffices mostly)."""
+
+    def __init__(self, text):
+        self.text = text
+        head = text[: 1 << 20]
+        self.head = head.splitlines()[:2000]
+        self._all = None
+
+    def all(self):
+        if self._all is None:
+            self._all = self.text.splitlines()
+        return self._all
+
+
 def _read_delimited(path, text, crs, columns):
-    lines = text.splitlines()
-    content = [i for i, ln in enumerate(lines[:2000]) if ln.strip() and not _COMMENT_RE.match(ln)]
+    split = _Lines(text)
+    lines = split.head
+    content = [i for i, ln in enumerate(lines) if ln.strip() and not _COMMENT_RE.match(ln)]
     if not content:
         raise FormatError(
             "the file holds only comments or blank lines, no header nor data",
@@ -339,13 +355,16 @@ def _read_delimited(path, text, crs, columns):
             row=header_index + 1,
             fix="export the survey again with its data rows",
         )
-    comment_rows = [
-        text.count("\n", 0, m.start()) for m in _COMMENT_RE.finditer(text) if m.start() >= 0
-    ]
+    # Scanning a big file for comment lines is costly: only when a comment mark appears at all.
+    if any(mark in text for mark in ("#", "//", "%")):
+        comment_rows = [i for i, ln in enumerate(split.all()) if _COMMENT_RE.match(ln)]
+    else:
+        comment_rows = []
     skip = sorted({r for r in comment_rows if r > header_index} | set(range(header_index)))
     try:
         table = pd.read_csv(
-            io.StringIO(text),
+            # bytes, not text: pandas' C parser reads a byte buffer several times faster
+            io.BytesIO(text.encode("utf-8")),
             sep=r"\s+" if sep is None else sep,
             skiprows=skip,
             header=0,
@@ -363,7 +382,7 @@ def _read_delimited(path, text, crs, columns):
     table.columns = names if len(names) == table.shape[1] else [str(c) for c in table.columns]
 
     def line_of(rows):
-        return _data_line_numbers(lines, header_index, rows)
+        return _data_line_numbers(split.all(), header_index, rows)
 
     return _build_survey(path, table, crs, columns, line_of, fmt="delimited", parse=True)
 
@@ -536,20 +555,25 @@ def _numeric_or_error(path, table, name, line_of, *, strict):
         return col.to_numpy(float)
     if pd.api.types.is_numeric_dtype(col):
         return col.to_numpy(float)
-    values = pd.to_numeric(col, errors="coerce")
-    present = col.notna() & (col.astype(str).str.strip() != "")
-    bad = present & values.isna()
-    n_bad = int(bad.sum())
+    # Judge the distinct values, not every cell: a million-row text column holds few.
+    counts = col.value_counts(dropna=True)
+    distinct = pd.Series(counts.index, dtype=object)
+    filled = distinct.astype(str).str.strip().to_numpy() != ""
+    is_text = filled & pd.to_numeric(distinct, errors="coerce").isna().to_numpy()
+    n_present = int(counts.to_numpy()[filled].sum())
+    n_bad = int(counts.to_numpy()[is_text].sum())
     if n_bad == 0:
-        return values.to_numpy(float)
-    if not strict and n_bad > 0.1 * int(present.sum()):
+        return pd.to_numeric(col, errors="coerce").to_numpy(float)
+    if not strict and n_bad > 0.1 * n_present:
         return None  # a genuine text column
+    present = n_present
+    bad = col.isin(distinct[is_text])
     row = int(np.flatnonzero(bad.to_numpy())[0])
     line = line_of([row])[0]
     value = str(col.iloc[row])
     kind = "a coordinate" if name in table.attrs.get("_coords", ()) else "a numeric"
     raise ColumnError(
-        f"text {value!r} in {kind} column ({n_bad} such cell(s) of {int(present.sum())})",
+        f"text {value!r} in {kind} column ({n_bad} such cell(s) of {present})",
         path=path,
         row=line,
         column=name,

@@ -30,7 +30,7 @@ MISFIT_WINDOW = 11
 MISFIT_CHI2 = 13.8
 
 
-@njit(cache=False)
+@njit(cache=True)
 def _rts_kernel(z, r, q, reset, p0_pos, p0_vel):  # pragma: no cover - compiled
     """Kalman filter then Rauch-Tung-Striebel smoother, one coordinate.
 
