@@ -225,10 +225,10 @@ def adaptive_track_smooth(
     forward motion, and a rigid pass would then cut straight through it. After
     each pass, the residuals are summarised by their running median over
     ``window`` fixes; for white noise that median has variance about
-    (π/2)σ²/window per axis, so its squared length over that is close to χ²(2). Where it exceeds :data:`MISFIT_CHI2` (the
-    dynamics, not the noise, explain the residuals) the process noise is raised
-    to ``free_process`` over the window, velocity may jump at its edges, and
-    the smoother runs again.
+    (π/2)σ²/window per axis, so its squared length over that is close to χ²(2).
+    Where it exceeds :data:`MISFIT_CHI2` (the dynamics, not the noise, explain
+    the residuals) the process noise is raised to ``free_process`` over the
+    window, velocity may jump at its edges, and the smoother runs again.
 
     Parameters
     ----------

@@ -19,7 +19,6 @@ from qgis.core import (
     QgsProperty,
     QgsRasterShader,
     QgsRendererCategory,
-    QgsSimpleLineSymbolLayer,
     QgsSingleBandPseudoColorRenderer,
     QgsSingleSymbolRenderer,
     QgsSymbolLayer,
@@ -27,7 +26,7 @@ from qgis.core import (
     QgsVectorLayer,
     QgsVectorLayerSimpleLabeling,
 )
-from qgis.PyQt.QtGui import QColor, QFont
+from qgis.PyQt.QtGui import QFont
 
 HERE = Path(__file__).resolve().parent
 #: Motion kinds and their colours (colour-blind-safe Okabe-Ito palette).
@@ -41,6 +40,7 @@ KIND_COLOURS = {
 
 
 def categorized(attr, geometry, size):
+    """A renderer colouring features by motion kind."""
     cats = []
     for kind, colour in KIND_COLOURS.items():
         if geometry == "point":
@@ -59,12 +59,14 @@ def categorized(attr, geometry, size):
 
 
 def save(layer, name):
+    """Write the layer's style as QGIS serialises it."""
     message, ok = layer.saveNamedStyle(str(HERE / f"{name}.qml"))
     assert ok, message
     print("wrote", HERE / f"{name}.qml")
 
 
 def main():
+    """Make every template."""
     app = QgsApplication([], False)
     app.initQgis()
     point = QgsVectorLayer("Point?field=motion_state:string", "fixes", "memory")
