@@ -47,6 +47,8 @@ __all__ = [
     "fit_mag",
     "fit_mag_grid",
     "fit_multi",
+    "fit_seeded",
+    "refine_joint",
     "remove_background",
 ]
 
@@ -1275,6 +1277,363 @@ def fit_multi(
         criterion=criterion,
         fits=fits,
     )
+
+
+def _screen_around(problem, full, dipole, lower, upper, offsets):
+    """``full`` with one dipole moved to the best of a coarse grid around its position.
+
+    Like :func:`_screen` but with the horizontal offsets given, for every kind (the
+    peak of a magnetic lobe can sit half a metre from its source), and the others
+    held where they are. Returns the candidates sorted by projected cost.
+    """
+    base = dipole * problem.size
+    depths = full[base + 2] * np.array([0.5, 0.7, 1.0, 1.4, 2.0])
+    candidates = []
+    if problem.kind == "emi":
+        angles = np.radians([0.0, 45.0, 90.0, 135.0])
+        grid = [
+            (de, dn, z, t, p)
+            for z in depths
+            for de in offsets
+            for dn in offsets
+            for t in angles
+            for p in (angles if t > 0 else angles[:1])
+        ]
+    else:
+        grid = [(de, dn, z) for z in depths for de in offsets for dn in offsets]
+    for values in grid:
+        candidate = full.copy()
+        candidate[base] += values[0]
+        candidate[base + 1] += values[1]
+        candidate[base + 2] = values[2]
+        if problem.kind == "emi":
+            candidate[base + 5], candidate[base + 6] = values[3], values[4]
+        candidate = np.clip(candidate, lower, upper)
+        cost = problem.projected_cost(problem.to_projected(candidate))
+        candidates.append((cost if np.isfinite(cost) else np.inf, len(candidates), candidate))
+    candidates.sort(key=lambda item: item[:2])
+    return [candidate for _, _, candidate in candidates]
+
+
+def _seeded_start(kind, flat, data, seeds, lower1, upper1):
+    """One dipole per seed (easting, northing): depth and strike from the nearest datum."""
+    size = len(_NAMES[kind])
+    parts = []
+    for e0, n0 in seeds:
+        index = int(np.argmin(np.hypot(flat[0] - e0, flat[1] - n0)))
+        params = np.zeros(size)
+        params[0], params[1] = e0, n0
+        params[2] = _depth_guess(kind, flat, data, index, lower1[2], upper1[2])
+        if kind == "emi":
+            params[3:5] = 1.0
+            params[5] = 0.5 * math.pi
+            params[6] = _strike_guess(flat, np.abs(data), index)
+        parts.append(np.clip(params, lower1, upper1))
+    return np.concatenate(parts) if parts else np.zeros(0)
+
+
+def fit_seeded(
+    kind,
+    easting,
+    northing,
+    upward,
+    data,
+    seeds,
+    *,
+    max_extra=1,
+    prune=True,
+    criterion="bic",
+    min_improvement=0.01,
+    n_starts=2,
+    seed=0,
+    field_inclination=None,
+    field_declination=None,
+    bounds=None,
+    noise=None,
+):
+    """Fit one dipole per seed position jointly, then let the data add or drop dipoles.
+
+    :func:`fit_multi` finds every dipole from residual peaks; when the anomalies
+    were already picked (several overlapping ones, or the two lobes of a magnetic
+    anomaly), starting each dipole at its pick is faster and lands in the right
+    basin far more often. Each seeded dipole is first moved to the best point of
+    a coarse grid of positions (±0.5 m), depths and (EMI) axes with the others
+    held (two sweeps), then all are refined jointly from that start and
+    ``n_starts`` perturbed copies. Then, as in :func:`fit_multi`, the weakest
+    dipole is dropped while the smaller model is as good by the criterion or the
+    misfit barely changes (``prune``; e.g. two seeds on one magnetic anomaly),
+    and up to ``max_extra`` dipoles are added at the residual peak while each
+    lowers the criterion and the RMS misfit by ``min_improvement`` times the
+    data's standard deviation (two targets under one pick).
+
+    Parameters
+    ----------
+    kind : str
+        One of :data:`KINDS`.
+    easting, northing, upward, data : array_like
+        As in :func:`fit_emi` (mV) or :func:`fit_mag` (nT).
+    seeds : array_like
+        Shape (k, 2): start positions (easting, northing) in metres, k ≥ 1.
+    max_extra : int
+        Most dipoles added beyond the seeds.
+    prune : bool
+        Try dropping seeded dipoles the data do not need.
+    criterion, min_improvement, n_starts, seed, bounds, noise
+        As in :func:`fit_multi`.
+    field_inclination, field_declination : float, optional
+        Required for ``kind="mag"`` (degrees).
+
+    Returns
+    -------
+    MultiDipoleFit
+        ``dipoles`` are those of the chosen model, strongest first.
+
+    Examples
+    --------
+    >>> e, n = np.meshgrid(np.arange(-1.5, 1.51, 0.5), np.arange(-1.5, 1.51, 0.05))
+    >>> one = dict(depth=0.5, m1=5.0, m2=30.0, inclination=90.0, azimuth=30.0)
+    >>> data = (emi_response(e, n, 0.4, target_easting=-0.4, target_northing=0.0, **one)
+    ...         + emi_response(e, n, 0.4, target_easting=0.5, target_northing=0.3, **one))
+    >>> result = fit_seeded("emi", e, n, 0.4, data, [(-0.3, 0.1), (0.4, 0.2)], n_starts=1)
+    >>> result.n_dipoles, sorted(round(d.parameters["depth"], 3) for d in result.dipoles)
+    (2, [0.5, 0.5])
+    """
+    kind = _option("kind", kind, KINDS)
+    criterion = _option("criterion", criterion, CRITERIA)
+    max_extra = int(_number("max_extra", max_extra, low=0, high=4))
+    min_improvement = _number("min_improvement", min_improvement, low=0.0)
+    n_starts = int(_number("n_starts", n_starts, low=0, high=10_000))
+    seeds = np.asarray(seeds, dtype=np.float64).reshape(-1, 2) if len(seeds) else np.zeros((0, 2))
+    if seeds.shape[0] < 1 or not np.all(np.isfinite(seeds)):
+        raise ValueRangeError(
+            "seeds must be at least one finite (easting, northing) pair",
+            fix="pass the picked anomaly positions, shape (k, 2), in metres",
+        )
+    if kind == "mag":
+        if field_inclination is None or field_declination is None:
+            raise ValueRangeError(
+                "a magnetic fit needs the Earth's field direction",
+                fix="pass field_inclination and field_declination in degrees",
+            )
+        direction = _field_direction(field_inclination, field_declination)
+        field_angles = (float(field_inclination), float(field_declination))
+    else:
+        direction, field_angles = None, (None, None)
+    size = len(_NAMES[kind])
+    flat, data, weights = _fit_data(easting, northing, upward, data, noise, size)
+    rng = np.random.default_rng(seed)
+    lower1, upper1 = _default_bounds(kind, flat, bounds)
+    n = data.size
+    spread = float(np.std(data))
+    offsets = (-0.5, -0.25, 0.0, 0.25, 0.5) if kind == "mag" else (-0.2, 0.0, 0.2)
+
+    def solve(full):
+        count = full.size // size
+        problem = _Problem(kind, flat, data, weights, direction, count, {})
+        lower, upper = np.tile(lower1, count), np.tile(upper1, count)
+        full = np.clip(full, lower, upper)
+        for _ in range(2 if count > 1 else 1):
+            for k in range(count):
+                full = _screen_around(problem, full, k, lower, upper, offsets)[0]
+        starts = [full]
+        for _ in range(n_starts):
+            jitter = full.copy()
+            for k in range(count):
+                jitter[k * size : k * size + 2] += rng.normal(scale=0.1, size=2)
+                jitter[k * size + 2] *= rng.uniform(0.75, 1.33)
+                if kind == "emi":
+                    jitter[k * size + 5 : k * size + 7] = rng.uniform(0.0, math.pi, 2)
+            starts.append(jitter)
+        result, n_run = _multistart(problem, starts, lower, upper)
+        dipoles, ss_res = _summarise(problem, result, n_run, noise is not None, field_angles)
+        log_term = n * math.log(max(ss_res / n, np.finfo(float).tiny))
+        k = size * count
+        row = {
+            "n_dipoles": count,
+            "misfit": dipoles[0].misfit,
+            "bic": log_term + k * math.log(n),
+            "aic": log_term + 2.0 * k,
+            "n_parameters": k,
+        }
+        return problem.expand(result.x), dipoles, row
+
+    def better(small, large):
+        """Whether the larger model earns its extra dipole."""
+        return (
+            large[criterion] < small[criterion]
+            and small["misfit"] - large["misfit"] >= min_improvement * spread
+        )
+
+    fits, table = {}, []
+    full = _seeded_start(kind, flat, data, seeds, lower1, upper1)
+    while full.size // size * size >= n:
+        full = full[:-size]
+    current = solve(full)
+    fits[current[2]["n_dipoles"]] = current[1]
+    table.append(current[2])
+    while prune and current[2]["n_dipoles"] > 1:
+        weakest = int(np.argmin([_strength(kind, d) for d in current[1]]))
+        keep = np.delete(current[0].reshape(-1, size), weakest, axis=0).ravel()
+        smaller = solve(keep)
+        table.append(smaller[2])
+        if better(smaller[2], current[2]):
+            break
+        current = smaller
+        fits[current[2]["n_dipoles"]] = current[1]
+    for _ in range(max_extra):
+        count = current[2]["n_dipoles"] + 1
+        if count * size >= n or count > 5:
+            break
+        model, _ = _Problem(kind, flat, data, weights, direction, count - 1, {}).evaluate(
+            current[0]
+        )
+        extra = _new_dipole(kind, flat, data - model, lower1, upper1, rng, True)
+        larger = solve(np.concatenate([current[0], extra]))
+        table.append(larger[2])
+        if not better(current[2], larger[2]):
+            break
+        current = larger
+        fits[current[2]["n_dipoles"]] = current[1]
+    order = np.argsort([_strength(kind, d) for d in current[1]])[::-1]
+    return MultiDipoleFit(
+        kind=kind,
+        n_dipoles=current[2]["n_dipoles"],
+        dipoles=[current[1][i] for i in order],
+        table=table,
+        criterion=criterion,
+        fits=fits,
+    )
+
+
+def refine_joint(
+    kind,
+    easting,
+    northing,
+    upward,
+    data,
+    fits,
+    *,
+    field_inclination=None,
+    field_declination=None,
+    bounds=None,
+    noise=None,
+    max_nfev=100,
+):
+    """Refine many dipoles jointly over all their data, starting from separate fits.
+
+    Fits of neighbouring anomalies made on separate windows each see the other's
+    tail; one joint least-squares fit of every dipole over the union of the data
+    removes that bias. Only a local refinement from the given fits (variable
+    projection, then a bounded polish of every parameter); the joint covariance's
+    blocks give each dipole's uncertainties.
+
+    Parameters
+    ----------
+    kind : str
+        One of :data:`KINDS`.
+    easting, northing, upward, data : array_like
+        As in :func:`fit_emi` (mV) or :func:`fit_mag` (nT).
+    fits : sequence of DipoleFit
+        Starting dipoles, all of ``kind``.
+    field_inclination, field_declination : float, optional
+        Required for ``kind="mag"`` (degrees).
+    bounds, noise
+        As in :func:`fit_emi`.
+    max_nfev : int
+        Most evaluations of each stage.
+
+    Returns
+    -------
+    list of DipoleFit
+        In the order of ``fits``; each has the joint misfit and coherence.
+
+    Examples
+    --------
+    >>> e, n = np.meshgrid(np.arange(-1.5, 1.51, 0.5), np.arange(-1.5, 1.51, 0.05))
+    >>> one = dict(depth=0.5, m1=5.0, m2=30.0, inclination=90.0, azimuth=30.0)
+    >>> data = (emi_response(e, n, 0.4, target_easting=-0.4, target_northing=0.0, **one)
+    ...         + emi_response(e, n, 0.4, target_easting=0.5, target_northing=0.3, **one))
+    >>> starts = fit_seeded("emi", e, n, 0.4, data, [(-0.3, 0.1), (0.4, 0.2)], n_starts=0)
+    >>> starts = starts.dipoles
+    >>> joint = refine_joint("emi", e, n, 0.4, data, starts)
+    >>> sorted(round(f.parameters["depth"], 3) for f in joint)
+    [0.5, 0.5]
+    """
+    kind = _option("kind", kind, KINDS)
+    fits = list(fits)
+    if not fits or any(f.kind != kind for f in fits):
+        raise ValueRangeError(
+            f"refine_joint needs at least one {kind} DipoleFit", fix="pass the fits to refine"
+        )
+    if kind == "mag":
+        if field_inclination is None or field_declination is None:
+            raise ValueRangeError(
+                "a magnetic fit needs the Earth's field direction",
+                fix="pass field_inclination and field_declination in degrees",
+            )
+        direction = _field_direction(field_inclination, field_declination)
+        field_angles = (float(field_inclination), float(field_declination))
+    else:
+        direction, field_angles = None, (None, None)
+    names = _NAMES[kind]
+    size = len(names)
+    flat, data, weights = _fit_data(easting, northing, upward, data, noise, size * len(fits))
+    lower1, upper1 = _default_bounds(kind, flat, bounds)
+    count = len(fits)
+    lower, upper = np.tile(lower1, count), np.tile(upper1, count)
+    start = np.concatenate(
+        [
+            [
+                math.radians(f.parameters[name])
+                if name in ("inclination", "azimuth") and kind == "emi"
+                else f.parameters[name]
+                for name in names
+            ]
+            for f in fits
+        ]
+    )
+    problem = _Problem(kind, flat, data, weights, direction, count, {})
+    stage = least_squares(
+        problem.projected_residual,
+        problem.to_projected(start),
+        jac=problem.projected_jacobian,
+        method="lm",
+        x_scale="jac",
+        ftol=1e-8,
+        xtol=1e-8,
+        gtol=1e-8,
+        max_nfev=max_nfev,
+    )
+    initial = problem.from_projected(problem.to_projected(np.clip(start, lower, upper)))
+    full = initial
+    if np.isfinite(stage.cost):
+        # clip the geometry into the bounds, then re-solve the amplitudes for it
+        u = stage.x.copy()
+        g = problem.expand(problem.from_projected(u)[problem.free])[problem.geometry]
+        g = np.clip(g, lower[problem.geometry], upper[problem.geometry])
+        candidate = problem.with_geometry(g)[0]
+        if problem.projected_cost(problem.to_projected(candidate)) <= problem.projected_cost(
+            problem.to_projected(initial)
+        ):
+            full = candidate
+    # then every parameter together, bounded: the projected problem of EMI data is
+    # only piecewise smooth (the non-negative amplitudes), the full one is smooth
+    span = np.where(np.isfinite(upper - lower), upper - lower, 1.0)
+    x0 = np.clip(full, lower + 1e-9 * span, upper - 1e-9 * span)
+    polished = least_squares(
+        problem.residual,
+        x0,
+        jac=problem.jacobian,
+        bounds=(lower, upper),
+        method="trf",
+        x_scale="jac",
+        ftol=1e-10,
+        xtol=1e-10,
+        gtol=1e-10,
+        max_nfev=max_nfev,
+    )
+    dipoles, _ = _summarise(problem, polished, 1, noise is not None, field_angles)
+    return dipoles
 
 
 def _strength(kind, fit):

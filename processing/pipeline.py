@@ -13,13 +13,33 @@ import pandas as pd
 
 from .errors import ColumnError, SurveyError
 
-__all__ = ["DEFAULT_SPACING", "FIT_RADIUS", "ProcessResult", "process_survey", "fits_table"]
+__all__ = [
+    "DEDUPE_DISTANCE",
+    "DEFAULT_SPACING",
+    "FIT_RADIUS",
+    "MIN_COHERENCE",
+    "PICK_N_SIGMA",
+    "ProcessResult",
+    "fits_table",
+    "process_survey",
+    "remove_level",
+]
 
 #: Grid cell size (m) when none is given: a fifth of a typical 0.5 m pass spacing.
 DEFAULT_SPACING = 0.1
-#: Data within this distance (m) of a pick are fitted; picks whose windows overlap
-#: (closer than twice this) are fitted jointly.
+#: Data within this distance (m) of a pick are fitted, with one dipole seeded at every
+#: pick inside the window (magnetic windows are a quarter larger: 1/r³ anomalies are wider).
 FIT_RADIUS = 1.0
+#: Picking threshold of :func:`process_survey`, in instrument-noise standard deviations.
+PICK_N_SIGMA = 6.0
+#: Two fits of one channel closer than this (m) are one target (the better-centred is kept).
+DEDUPE_DISTANCE = 0.3
+#: Depth bounds (m) of the fits; a fit at a bound is dropped (nothing a cart sees).
+FIT_DEPTH_BOUNDS = (0.05, 3.0)
+#: Rounds of picking the fits' residual for targets the first picks missed.
+RESIDUAL_ROUNDS = 1
+#: Fits explaining less than this share of their window's variance are flagged unreliable.
+MIN_COHERENCE = 0.8
 
 
 @dataclass(eq=False)
@@ -87,7 +107,8 @@ def fits_table(rows):
     Columns: ``kind``, ``channel``, ``group_id``, ``n_dipoles``, ``target_easting``,
     ``target_northing``, ``depth`` (m), the model parameters and their 1-σ
     uncertainties (``<name>_sd``), ``misfit``, ``coherence``, ``n_points``,
-    ``m2_m1`` (EMI) and ``converged``.
+    ``m2_m1`` (EMI) and ``converged``; any other key of ``meta`` (e.g.
+    ``anomaly_id``, ``reliable``) becomes a column too.
     """
     records = []
     for meta, fit, n_dipoles in rows:
@@ -108,6 +129,180 @@ def fits_table(rows):
     return pd.DataFrame.from_records(records)
 
 
+def remove_level(values, *, line=None, min_per_line=50):
+    """Subtract the anomaly-free background level, per line when lines are given.
+
+    The level is :func:`processing.targets.background_level` (sigma-clipped
+    median), so anomalies covering much of a line or survey do not lift it as they
+    lift a plain median. Lines with fewer than ``min_per_line`` readings take the
+    survey-wide level.
+
+    Parameters
+    ----------
+    values : array_like
+        Readings (mV or nT); NaN stay NaN.
+    line : array_like, optional
+        Line label per reading.
+    min_per_line : int
+        Fewest readings for a line of its own level.
+
+    Returns
+    -------
+    ndarray
+
+    Examples
+    --------
+    >>> v = np.r_[np.full(60, 50000.0), 50000.0 + np.linspace(0, 300, 40)]
+    >>> float(np.median(remove_level(v)[:60]))
+    0.0
+    """
+    from .targets import background_level
+
+    v = np.asarray(values, float)
+    out = np.full(v.shape, np.nan)
+    ok = np.isfinite(v)
+    level, _ = background_level(v[ok])
+    out[ok] = v[ok] - level
+    if line is None:
+        return out
+    labels = np.asarray(line)
+    for label in pd.unique(labels[ok]):
+        member = ok & (labels == label)
+        if member.sum() >= min_per_line:
+            out[member] = v[member] - background_level(v[member])[0]
+    return out
+
+
+def _fit_windows(
+    kind, east, north, height, clean, found, *, radius, max_dipoles, fit_kwargs, sweeps=1
+):
+    """One joint fit per pick: data within ``radius``, a dipole seeded at each pick there.
+
+    Each window keeps the dipoles whose nearest pick is its own (or that no pick
+    is near). Windows overlap anomalies of picks outside them, so the fits are
+    repeated (``sweeps``) with the current dipoles of the other windows
+    subtracted from the data first (backfitting). Returns (meta, DipoleFit,
+    n_dipoles) rows, one per target.
+    """
+    from .dipole_fit import fit_seeded
+
+    pe, pn = found.easting.to_numpy(float), found.northing.to_numpy(float)
+    ok = np.isfinite(east) & np.isfinite(north) & np.isfinite(clean)
+    owned = [[] for _ in range(len(found))]
+    for sweep in range(sweeps):
+        for i in range(len(found)):
+            distance = np.hypot(east - pe[i], north - pn[i])
+            near = np.flatnonzero(ok & (distance <= radius))
+            if near.size < 30:
+                owned[i] = []
+                continue
+            between = np.hypot(pe - pe[i], pn - pn[i])
+            inside = np.flatnonzero(between <= radius)
+            inside = inside[np.argsort(between[inside])][:max_dipoles]
+            data = clean[near].copy()
+            if sweep:
+                others = np.flatnonzero(between <= 3.0 * radius + 1.0)
+                for j in set(others.tolist()) - set(inside.tolist()):
+                    for _, fit, _ in owned[j]:
+                        data -= fit.predict(east[near], north[near], float(height))
+            multi = fit_seeded(
+                kind,
+                east[near],
+                north[near],
+                np.full(near.size, float(height)),
+                data,
+                np.column_stack([pe[inside], pn[inside]]),
+                max_extra=1 if len(inside) < max_dipoles else 0,
+                seed=i + 1000 * sweep,
+                **fit_kwargs,
+            )
+            kept = []
+            for fit in multi.dipoles:
+                p = fit.parameters
+                fe, fn = p["target_easting"], p["target_northing"]
+                to_picks = np.hypot(pe - fe, pn - fn)
+                owner = int(np.argmin(to_picks))
+                offset = float(to_picks[i])
+                if offset > radius or (owner != i and to_picks[owner] <= 0.5 * radius):
+                    continue  # outside, or another window centres on it
+                if not _acceptable(fit):
+                    continue  # unphysical: the data do not hold the target
+                meta = {
+                    "anomaly_id": int(found.anomaly_id.iloc[i]),
+                    "group_id": int(found.group_id.iloc[i]),
+                    "offset": offset,
+                    "reliable": bool(fit.coherence >= MIN_COHERENCE and fit.converged),
+                }
+                kept.append((meta, fit, multi.n_dipoles))
+            owned[i] = kept
+    return _dedupe([row for rows in owned for row in rows])
+
+
+def _acceptable(fit):
+    """Whether a fit is physical: depth off its bounds, position and depth constrained."""
+    p, sd = fit.parameters, fit.uncertainties
+    low, high = FIT_DEPTH_BOUNDS
+    at_bound = not (low + 0.01 * low < p["depth"] < high - 0.01 * high)
+    finite = all(np.isfinite(sd[k]) for k in ("target_easting", "target_northing", "depth"))
+    return finite and not at_bound
+
+
+def _refine(kind, east, north, height, clean, rows, radius, fit_kwargs):
+    """Refine every window's dipoles jointly over the data near any of them."""
+    from .dipole_fit import refine_joint
+
+    if not rows:
+        return rows
+    ok = np.isfinite(east) & np.isfinite(north) & np.isfinite(clean)
+    near = np.zeros(east.shape, bool)
+    for _, fit, _ in rows:
+        p = fit.parameters
+        near |= np.hypot(east - p["target_easting"], north - p["target_northing"]) <= radius
+    near &= ok
+    if near.sum() <= 10 * len(rows):
+        return rows
+    joint = refine_joint(
+        kind,
+        east[near],
+        north[near],
+        np.full(near.sum(), float(height)),
+        clean[near],
+        [fit for _, fit, _ in rows],
+        **fit_kwargs,
+    )
+    out = []
+    for (meta, old, n_dipoles), fit in zip(rows, joint, strict=True):
+        moved = np.hypot(
+            fit.parameters["target_easting"] - old.parameters["target_easting"],
+            fit.parameters["target_northing"] - old.parameters["target_northing"],
+        )
+        if not _acceptable(fit) or moved > 0.5 * radius:
+            fit = old  # the joint fit lost it: keep the window's
+        meta = dict(meta, reliable=bool(fit.coherence >= MIN_COHERENCE and fit.converged))
+        out.append((meta, fit, n_dipoles))
+    return out
+
+
+def _dedupe(rows, distance=DEDUPE_DISTANCE):
+    """Drop fits within ``distance`` of a better-centred fit of the same channel."""
+    order = sorted(
+        range(len(rows)), key=lambda k: (not rows[k][0]["reliable"], rows[k][0]["offset"])
+    )
+    kept = []
+    for k in order:
+        p = rows[k][1].parameters
+        if all(
+            np.hypot(
+                p["target_easting"] - rows[j][1].parameters["target_easting"],
+                p["target_northing"] - rows[j][1].parameters["target_northing"],
+            )
+            > distance
+            for j in kept
+        ):
+            kept.append(k)
+    return [rows[k] for k in sorted(kept)]
+
+
 def process_survey(
     survey,
     *,
@@ -122,8 +317,22 @@ def process_survey(
     fit_radius=FIT_RADIUS,
     max_dipoles=3,
     progress=None,
+    n_sigma=PICK_N_SIGMA,
+    residual_rounds=RESIDUAL_ROUNDS,
+    antenna_height=None,
+    antenna_offset=None,
 ):
     """Correct a survey, grid its channels, pick anomalies and fit dipoles.
+
+    Per channel: the background level is removed (sigma-clipped, per line); the
+    instrument noise is measured from along-track second differences of the
+    readings; the grid is picked at ``n_sigma`` times that noise (magnetic lobes
+    of one dipole merged into one pick); then for every pick the scattered data
+    within ``fit_radius`` of it, at the corrected positions, are fitted with one
+    dipole seeded at each pick in that window (plus one more if the data support
+    it, and fewer if they do not, by BIC). Each window reports the dipoles nearest
+    its own pick, fits of one target from two windows are merged, and fits whose
+    depth sits at a bound or is unconstrained are dropped.
 
     Parameters
     ----------
@@ -141,25 +350,34 @@ def process_survey(
     method : str
         Position correction (see :func:`processing.correct`).
     fit_radius : float
-        Data within this distance (m) of a pick are fitted.
+        Data within this distance (m) of a pick are fitted (magnetics: 1.25 times).
     max_dipoles : int
-        Most dipoles fitted jointly to one group of overlapping anomalies.
+        Most dipoles fitted jointly in one window.
+    antenna_height, antenna_offset : optional
+        Mast geometry for the tilt correction (see :func:`processing.correct`).
     progress : callable, optional
         Called as ``progress(fraction, message)``.
+    n_sigma : float
+        Picking threshold in noise standard deviations.
+    residual_rounds : int
+        Rounds of picking and fitting what the fits leave unexplained.
 
     Returns
     -------
     ProcessResult
+        ``fits`` also has ``anomaly_id`` (the pick whose window fitted it),
+        ``offset`` (m from that pick) and ``reliable`` (coherence at least
+        :data:`MIN_COHERENCE` and converged).
     """
     from .correction import correct
-    from .dipole_fit import fit_multi, remove_background
     from .gridding import grid
-    from .targets import pick
+    from .targets import noise_level, pick
 
     report = progress if callable(progress) else (lambda fraction, message: None)
     if emi_channel is None and mag_channel is None:
         raise SurveyError(
-            "no channel to process", path=survey.source,
+            "no channel to process",
+            path=survey.source,
             fix="name --emi-channel and/or --mag-channel",
         )
     if mag_channel is not None and (field_inclination is None or field_declination is None):
@@ -169,7 +387,9 @@ def process_survey(
             fix="give --field-inclination DEG and --field-declination DEG",
         )
     report(0.0, "correcting positions")
-    correction = correct(survey, method)
+    correction = correct(
+        survey, method, antenna_height=antenna_height, antenna_offset=antenna_offset
+    )
     east, north = correction.easting, correction.northing
     line = survey.get("line")
     channels = [
@@ -182,44 +402,63 @@ def process_survey(
         values = _channel_values(survey, channel)
         ok = np.isfinite(east) & np.isfinite(north) & np.isfinite(values)
         clean = np.full(values.shape, np.nan)
-        clean[ok] = remove_background(
-            values[ok], kind=kind, line=None if line is None else np.asarray(line)[ok]
-        )
+        clean[ok] = remove_level(values[ok], line=None if line is None else np.asarray(line)[ok])
+        noise = noise_level(values[ok])
         report(0.2 + 0.8 * k / len(channels), f"gridding {channel}")
         g = grid(east[ok], north[ok], clean[ok], spacing=spacing, crs=survey.crs, channel=channel)
         grids[channel] = g
-        found = pick(g, absolute=(kind == "mag"))
+        found = pick(g, kind=kind, noise=noise, n_sigma=n_sigma)
         found["group_id"] = _groups(found.easting.to_numpy(), found.northing.to_numpy(), fit_radius)
         found.insert(0, "channel", channel)
         found.insert(0, "kind", kind)
         picks.append(found)
-        for gid, members in found.groupby("group_id"):
-            report(
-                0.2 + 0.8 * (k + (gid + 1) / max(1, found.group_id.nunique())) / len(channels),
-                f"fitting {channel} anomaly group {gid}",
+        report(0.2 + 0.8 * (k + 0.5) / len(channels), f"fitting {len(found)} {channel} anomalies")
+        fit_kwargs = {"bounds": {"depth": FIT_DEPTH_BOUNDS}}
+        if kind == "mag":
+            fit_kwargs.update(
+                field_inclination=field_inclination, field_declination=field_declination
             )
-            near = np.zeros(values.shape, bool)
-            for row in members.itertuples():
-                near |= np.hypot(east - row.easting, north - row.northing) <= fit_radius
-            near &= ok
-            if near.sum() < 20:
-                continue
-            kwargs = {}
-            if kind == "mag":
-                kwargs = dict(field_inclination=field_inclination,
-                              field_declination=field_declination)
-            multi = fit_multi(
+        rows = _fit_windows(
+            kind,
+            east,
+            north,
+            height,
+            clean,
+            found,
+            radius=fit_radius * (1.25 if kind == "mag" else 1.0),
+            max_dipoles=max_dipoles,
+            fit_kwargs=fit_kwargs,
+        )
+        rows = _refine(kind, east, north, height, clean, rows, fit_radius, fit_kwargs)
+        for _ in range(residual_rounds):
+            # anomalies the fits leave unexplained: unresolved neighbours, missed picks
+            model = np.zeros(east.shape)
+            for _, fit, _ in rows:
+                model[ok] += fit.predict(east[ok], north[ok], float(height))
+            residual = np.where(ok, clean - model, np.nan)
+            rg = grid(east[ok], north[ok], residual[ok], spacing=spacing, channel=channel)
+            more = pick(rg, kind=kind, noise=noise, n_sigma=n_sigma)
+            if more.empty:
+                break
+            more["anomaly_id"] += int(found.anomaly_id.max()) + 1 if len(found) else 0
+            more["group_id"] = -1
+            extra = _fit_windows(
                 kind,
-                east[near],
-                north[near],
-                np.full(near.sum(), float(height)),
-                clean[near],
-                max_dipoles=min(max_dipoles, len(members) + 1),
-                seed=int(gid),
-                **kwargs,
+                east,
+                north,
+                height,
+                residual,
+                more,
+                radius=fit_radius * (1.25 if kind == "mag" else 1.0),
+                max_dipoles=max_dipoles,
+                fit_kwargs=fit_kwargs,
             )
-            meta = {"kind": kind, "channel": channel, "group_id": int(gid)}
-            fit_rows.extend((meta, fit, multi.n_dipoles) for fit in multi.dipoles)
+            if not extra:
+                break
+            rows = _refine(kind, east, north, height, clean, rows + extra, fit_radius, fit_kwargs)
+        rows = _dedupe([row for row in rows if _acceptable(row[1])])
+        for meta, fit, n_dipoles in rows:
+            fit_rows.append(({"kind": kind, "channel": channel, **meta}, fit, n_dipoles))
     report(1.0, "done")
     anomalies = pd.concat(picks, ignore_index=True) if picks else pd.DataFrame()
     parameters = {
@@ -233,5 +472,7 @@ def process_survey(
         "spacing": spacing,
         "fit_radius": fit_radius,
         "max_dipoles": max_dipoles,
+        "n_sigma": n_sigma,
+        "residual_rounds": residual_rounds,
     }
     return ProcessResult(survey, correction, grids, anomalies, fits_table(fit_rows), parameters)
