@@ -147,11 +147,9 @@ def _cmd_process(args):
     from .pipeline import process_survey
     from .readers import read_survey
 
-    if len(args.survey) != 1:
-        raise SurveyError(
-            f"{len(args.survey)} surveys given; this version processes one survey per run",
-            fix="run cartgps process once per survey",
-        )
+    single = len(args.survey) == 1 and Path(args.survey[0]).is_file()
+    if not single or args.scheduler:
+        return _cmd_campaign(args)
     source = args.survey[0]
     _check_new_output(args.out, args.overwrite, source)
     survey = read_survey(source, crs=args.crs, columns=_columns_from(args) or None)
@@ -184,6 +182,44 @@ def _cmd_process(args):
         f"{len(result.anomalies)} anomalies, {len(result.fits)} dipole fits; wrote {out}"
     )
     return 0
+
+
+def _process_options(args):
+    return {
+        "emi_channel": args.emi_channel,
+        "emi_height": args.emi_height,
+        "mag_channel": args.mag_channel,
+        "mag_height": args.mag_height,
+        "field_inclination": args.field_inclination,
+        "field_declination": args.field_declination,
+        "spacing": args.spacing,
+        "method": args.method,
+        "antenna_height": args.antenna_height,
+        "antenna_offset": args.antenna_offset,
+    }
+
+
+def _cmd_campaign(args):
+    """Several surveys (files, folders, globs): one GeoPackage each plus a campaign index."""
+    from .campaign import process_campaign
+
+    campaign = process_campaign(
+        args.survey,
+        args.out,
+        scheduler=args.scheduler,
+        overwrite=args.overwrite,
+        crs=args.crs,
+        columns=_columns_from(args) or None,
+        **_process_options(args),
+    )
+    failed = campaign.summary[campaign.summary["error"] != ""]
+    for row in failed.itertuples():
+        print(f"cartgps process: error: {row.error}", file=sys.stderr)
+    print(
+        f"{len(campaign.summary) - len(failed)} of {len(campaign.summary)} surveys processed; "
+        f"campaign index {campaign.index}"
+    )
+    return 2 if len(failed) else 0
 
 
 def _progress_printer():
@@ -293,7 +329,11 @@ def build_parser():
     p = sub.add_parser(
         "process", help="correct, grid, pick anomalies, fit dipoles and write one GeoPackage"
     )
-    p.add_argument("survey", nargs="+", help="survey file")
+    p.add_argument(
+        "survey",
+        nargs="+",
+        help="survey file; several files, a folder or a glob make a campaign (--out a folder)",
+    )
     p.add_argument("--emi-channel", default=None, metavar="C", help="EMI channel (mV)")
     p.add_argument(
         "--emi-height",
@@ -333,6 +373,13 @@ def build_parser():
     )
     p.add_argument("--method", choices=METHODS, default="auto", help="correction method")
     p.add_argument("--crs", default=None, help="CRS of the output, e.g. EPSG:32616")
+    p.add_argument(
+        "--scheduler",
+        default=None,
+        metavar="ADDRESS",
+        help="process the surveys on a dask.distributed cluster (tcp://HOST:PORT); "
+        "default: Dask's local scheduler on this machine's cores",
+    )
     _tilt_options(p)
     for role in ROLES:
         p.add_argument(
@@ -342,7 +389,12 @@ def build_parser():
             metavar="C",
             help=f"input column holding {role}",
         )
-    p.add_argument("--out", required=True, help="output GeoPackage (.gpkg)")
+    p.add_argument(
+        "--out",
+        required=True,
+        help="output GeoPackage (.gpkg); for a campaign, a folder for one GeoPackage per survey "
+        "and the campaign index",
+    )
     p.add_argument("--overwrite", action="store_true", help="replace an existing output")
     p.set_defaults(func=_cmd_process)
 

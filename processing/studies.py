@@ -38,6 +38,7 @@ import pandas as pd
 from .errors import SurveyError
 from .filters import WINDOWS, linear_predictive, lowpass
 from .simulate import IDEALIZED_PATHS, gps_errors, idealized_curvature, idealized_path
+from .tasks import map_tasks
 
 __all__ = [
     "STUDY_METHODS",
@@ -385,85 +386,6 @@ def run_filter_task(task):
     return {"summary": summary, "by_measurement": by_measurement}
 
 
-#: Where study tasks run: Dask's local schedulers by name, or a dask.distributed address.
-LOCAL_SCHEDULERS = ("processes", "threads", "sync")
-
-
-def _map_tasks(func, tasks, scheduler, progress, desc="filter study"):
-    """Apply ``func`` to every task through Dask, results in task order.
-
-    Parameters
-    ----------
-    func : callable
-        A pure function of one task (module level, so that it pickles).
-    tasks : list
-        Independent, self-seeded tasks: where they run changes nothing in the results.
-    scheduler : None, str or distributed.Client
-        ``None`` or ``"processes"``: Dask's local multiprocessing scheduler over the
-        machine's cores; ``"threads"`` or ``"sync"``: Dask's other local schedulers;
-        ``"tcp://HOST:PORT"`` (or a ``dask.distributed.Client``): that cluster.
-    progress : bool
-        A ``tqdm.auto`` bar that advances as tasks finish.
-    desc : str
-        Label of the progress bar.
-    """
-    from tqdm.auto import tqdm
-
-    bar = tqdm(total=len(tasks), desc=desc, disable=not progress)
-    try:
-        if scheduler is None or scheduler in LOCAL_SCHEDULERS:
-            return _map_local(func, tasks, scheduler or "processes", bar)
-        return _map_distributed(func, tasks, scheduler, bar)
-    finally:
-        bar.close()
-
-
-def _map_local(func, tasks, scheduler, bar):
-    import os
-
-    import dask
-    from dask.callbacks import Callback
-
-    if len(tasks) <= 1 or scheduler == "sync":
-        scheduler, workers = "sync", 1
-    else:
-        workers = min(len(tasks), os.cpu_count() or 1)
-
-    class _Tick(Callback):
-        def _posttask(self, key, result, dsk, state, worker_id):
-            bar.update(1)
-
-    jobs = [dask.delayed(func, pure=False)(task) for task in tasks]
-    with _Tick():
-        return list(dask.compute(*jobs, scheduler=scheduler, num_workers=workers))
-
-
-def _map_distributed(func, tasks, scheduler, bar):
-    try:
-        from distributed import Client, as_completed
-    except ImportError:  # pragma: no cover - the extra is installed by make test
-        raise SurveyError(
-            f"scheduler={scheduler!r} needs dask.distributed",
-            fix="pip install 'cartgps[distributed]'",
-        ) from None
-    own = not isinstance(scheduler, Client)
-    try:
-        client = Client(scheduler, timeout="20s") if own else scheduler
-    except OSError as exc:
-        raise SurveyError(
-            f"cannot reach the Dask scheduler at {scheduler} ({exc})",
-            fix="start it (dask scheduler; dask worker ADDRESS) or check the address",
-        ) from None
-    try:
-        futures = client.map(func, tasks, pure=False)
-        for _ in as_completed(futures):
-            bar.update(1)
-        return client.gather(futures)
-    finally:
-        if own:
-            client.close()
-
-
 def _nearest(values, target):
     values = np.asarray(sorted(set(values)), dtype=float)
     return float(values[np.argmin(np.abs(values - target))])
@@ -609,7 +531,7 @@ def gps_filter_study(
         orders=orders,
         windows=windows,
     )
-    results = _map_tasks(run_filter_task, tasks, scheduler, progress)
+    results = map_tasks(run_filter_task, tasks, scheduler, progress)
     summary = pd.concat([r["summary"] for r in results], ignore_index=True)
     profiles = [r["by_measurement"] for r in results if len(r["by_measurement"])]
     by_measurement = (
@@ -936,7 +858,7 @@ def motion_study(
         for v in variances
         for r in range(realizations)
     ]
-    results = _map_tasks(run_motion_task, tasks, scheduler, progress, desc="motion study")
+    results = map_tasks(run_motion_task, tasks, scheduler, progress, desc="motion study")
     table = pd.concat(results, ignore_index=True)
     summary = (
         table.groupby(["variance", "method"], sort=True)["rms_error"]
@@ -1193,9 +1115,7 @@ def dipole_sensitivity(
         for sim in numbers
         for v in variances
     ]
-    results = _map_tasks(
-        run_sensitivity_task, tasks, scheduler, progress, desc="dipole sensitivity"
-    )
+    results = map_tasks(run_sensitivity_task, tasks, scheduler, progress, desc="dipole sensitivity")
     rows = []
     for task, res in zip(tasks, results, strict=True):
         errors = res["errors"].drop(columns=["realization", "misfit", "converged"])

@@ -175,3 +175,37 @@ def test_unreachable_scheduler_is_a_clear_error():
             progress=False,
             scheduler=f"tcp://127.0.0.1:{port}",
         )
+
+
+def test_campaign_on_the_cluster(cluster, tmp_path):
+    """`cartgps process FOLDER --scheduler tcp://...` sends one task per survey there."""
+    from processing.simulate import realistic_survey
+
+    src = tmp_path / "in"
+    src.mkdir()
+    for seed in (1, 2):
+        realistic_survey(seed=seed, origin=(5e5 + 20 * seed, 4.4e6)).data.to_csv(
+            src / f"s{seed}.csv", index=False
+        )
+    env = {**os.environ, "TQDM_DISABLE": "1"}
+    run = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "processing.cli",
+            "process",
+            str(src),
+            "--crs",
+            "EPSG:32616",
+            "--scheduler",
+            cluster,
+            "--out",
+            str(tmp_path / "out"),
+        ],
+        capture_output=True,
+        text=True,
+        env=env,
+    )
+    assert run.returncode == 0, run.stderr
+    assert (tmp_path / "out" / "s1.gpkg").exists() and (tmp_path / "out" / "s2.gpkg").exists()
+    assert tasks_seen_by(cluster, "run_survey_task") >= 1

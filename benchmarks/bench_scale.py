@@ -1,0 +1,153 @@
+"""Cost against size: `cartgps correct` and `cartgps process` next to the bare I/O.
+
+For 100k, 300k and 1M fixes this prints the wall time and peak memory (max RSS) of
+
+* the bare I/O of the same data: ``pandas.read_csv`` of the survey, then a pyogrio
+  GeoPackage write of the same points and columns (pyogrio's defaults);
+* ``cartgps correct`` with the default method;
+* ``cartgps process`` with an EMI channel;
+
+each in its own process (start-up included on both sides), and the ratios to the bare I/O.
+
+Run: ``.venv/bin/python benchmarks/bench_scale.py [--sizes 100000,300000,1000000]``
+"""
+
+import argparse
+import resource
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+BARE = """
+import sys, time, pandas as pd, pyogrio, geopandas, shapely
+src, out = sys.argv[1], sys.argv[2]
+df = pd.read_csv(src)
+points = shapely.points(df["easting"].to_numpy(), df["northing"].to_numpy())
+gdf = geopandas.GeoDataFrame(df, geometry=points, crs="EPSG:32616")
+pyogrio.write_dataframe(gdf, out, layer="fixes", driver="GPKG")
+"""
+
+
+def make_survey(n_fixes, path):
+    """A boustrophedon survey of about ``n_fixes`` fixes, 50 m passes, with an EMI channel."""
+    from processing.sensors import BuriedTarget, sensor_channels, target_table
+    from processing.simulate import realistic_survey
+
+    per_pass = int(50.0 / 0.05) + 16
+    n_passes = max(2, round(n_fixes / per_pass))
+    rng = np.random.default_rng(0)
+    targets = [
+        BuriedTarget(
+            float(rng.uniform(2, 48)),
+            float(rng.uniform(0, 0.5 * (n_passes - 1))),
+            float(rng.uniform(0.3, 0.9)),
+            10.0,
+            40.0,
+            90.0,
+            float(rng.uniform(0, 180)),
+            0.5,
+        )
+        for _ in range(max(1, n_passes // 20))
+    ]
+    sim = realistic_survey(
+        sigma2=1e-4,
+        seed=1,
+        n_passes=n_passes,
+        pass_length=50.0,
+        azimuth=30.0,
+        origin=(500000.0, 4400000.0),
+        detours=(),
+    )
+    world = target_table(targets, azimuth=30.0, origin=(500000.0, 4400000.0))
+    channels = sensor_channels(sim.truth["true_easting"], sim.truth["true_northing"], world, rng)
+    data = sim.data.assign(EM61=channels["EM61"].to_numpy(), operator="crew-a")
+    data.to_csv(path, index=False, float_format="%.4f")
+    return len(data)
+
+
+def timed(args):
+    """Wall time (s) and max RSS (MB) of one child process."""
+    before = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss
+    t0 = time.perf_counter()
+    run = subprocess.run(args, capture_output=True, text=True)
+    wall = time.perf_counter() - t0
+    if run.returncode != 0:
+        sys.exit(f"failed: {' '.join(map(str, args))}\n{run.stderr}")
+    peak = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss
+    # ru_maxrss of children is the largest so far: report it when it grew
+    return wall, max(peak, before) / 1024
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--sizes", default="100000,300000,1000000")
+    args = parser.parse_args()
+    py = sys.executable
+    cartgps = [py, "-m", "processing.cli"]
+    print(
+        f"{'fixes':>9} {'bare I/O':>9} {'correct':>9} {'ratio':>6} {'process':>9} {'ratio':>6}"
+        f" {'RSS correct':>12} {'RSS process':>12}"
+    )
+    with tempfile.TemporaryDirectory() as tmp:
+        tmp = Path(tmp)
+        # warm numba's caches so no run pays compilation
+        small = tmp / "warm.csv"
+        make_survey(5000, small)
+        subprocess.run(
+            [
+                *cartgps,
+                "process",
+                small,
+                "--crs",
+                "EPSG:32616",
+                "--emi-channel",
+                "EM61",
+                "--out",
+                tmp / "warm.gpkg",
+            ],
+            capture_output=True,
+            check=True,
+        )
+        for size in (int(s) for s in args.sizes.split(",")):
+            src = tmp / f"survey_{size}.csv"
+            n = make_survey(size, src)
+            bare, _ = timed([py, "-c", BARE, src, tmp / f"bare_{size}.gpkg"])
+            t_corr, rss_corr = timed(
+                [
+                    *cartgps,
+                    "correct",
+                    src,
+                    "--crs",
+                    "EPSG:32616",
+                    "--out",
+                    tmp / f"corr_{size}.gpkg",
+                ]
+            )
+            t_proc, rss_proc = timed(
+                [
+                    *cartgps,
+                    "process",
+                    src,
+                    "--crs",
+                    "EPSG:32616",
+                    "--emi-channel",
+                    "EM61",
+                    "--emi-height",
+                    "0.4",
+                    "--out",
+                    tmp / f"proc_{size}.gpkg",
+                ]
+            )
+            print(
+                f"{n:9,d} {bare:8.2f}s {t_corr:8.2f}s {t_corr / bare:5.2f}x {t_proc:8.2f}s "
+                f"{t_proc / bare:5.2f}x {rss_corr:10.0f}MB {rss_proc:10.0f}MB",
+                flush=True,
+            )
+
+
+if __name__ == "__main__":
+    main()
