@@ -252,13 +252,16 @@ def correct(
     return Correction(east, north, resolved, params)
 
 
-def _fit_motion(survey, motion, easting=None, northing=None):
+def _fit_motion(survey, motion, easting=None, northing=None, attitude=None, offset=None):
     from .motion import CartMotionHMM
 
-    model = CartMotionHMM(**(motion or {}))
+    # the correction reads only the states: leave the posteriors uncomputed
+    model = CartMotionHMM(**{"posterior": False, **(motion or {})})
     return model.fit(
         survey.easting if easting is None else easting,
         survey.northing if northing is None else northing,
+        attitude=attitude,
+        antenna_offset=offset,
     )
 
 
@@ -270,16 +273,27 @@ def _segment_ids(model, n):
 
 
 def _motion_guided(
-    survey, method, params, *, window, motion, easting=None, northing=None, min_misfit=MIN_MISFIT
+    survey,
+    method,
+    params,
+    *,
+    window,
+    motion,
+    easting=None,
+    northing=None,
+    attitude=None,
+    offset=None,
+    min_misfit=MIN_MISFIT,
 ):
     """The ``hmm`` and ``smoother`` methods: decode the motion, then filter by segment.
 
-    ``easting``/``northing`` replace the survey's fixes when given (the ``imu``
-    method passes the lever-arm-corrected track).
+    ``easting``/``northing`` replace the survey's fixes when given; with ``attitude``
+    and ``offset`` the motion model decodes (and the smoother smooths) the
+    lever-arm-corrected ground track (the ``imu`` method).
     """
-    e_in = survey.easting if easting is None else np.asarray(easting, float)
-    n_in = survey.northing if northing is None else np.asarray(northing, float)
-    model = _fit_motion(survey, motion, e_in, n_in)
+    model = _fit_motion(survey, motion, easting, northing, attitude, offset)
+    # with attitude the model decoded the ground-point track: smooth that one
+    e_in, n_in = model.ground_easting_, model.ground_northing_
     n = len(survey)
     ok = survey.has_fix & np.isfinite(e_in) & np.isfinite(n_in)
     states = np.asarray(model.states_, dtype=object)
@@ -331,7 +345,7 @@ def _smoother_dynamics(states, seg, model):
 
 def _imu(survey, params, *, motion, height, offset):
     """Lever-arm correction from measured attitude, then the motion-guided smoother."""
-    from .orientation import attitude_from_euler, lever_arm_correction, mast_offset, smooth_attitude
+    from .orientation import attitude_from_euler, mast_offset, smooth_attitude
 
     if height is None:
         raise SurveyError(
@@ -359,9 +373,6 @@ def _imu(survey, params, *, motion, height, offset):
         rot = attitude_from_euler(roll, pitch, heading)
     rot = smooth_attitude(rot, order=IMU_SMOOTHING_ORDER)
     arm = mast_offset(float(height), offset)
-    up = survey.get("elevation")
-    up = np.zeros(len(survey)) if up is None else np.nan_to_num(np.asarray(up, float))
-    ground_e, ground_n, _ = lever_arm_correction(survey.easting, survey.northing, up, rot, arm)
     params.update(
         antenna_height=float(height),
         antenna_offset_frd=[float(v) for v in arm],
@@ -374,8 +385,8 @@ def _imu(survey, params, *, motion, height, offset):
         params,
         window="rectangular",
         motion=motion,
-        easting=ground_e,
-        northing=ground_n,
+        attitude=rot,
+        offset=arm,
         min_misfit=MIN_MISFIT_IMU,
     )
     result.method = "imu"

@@ -482,7 +482,7 @@ class CartMotionHMM:
                 )
         return p
 
-    def fit(self, easting, northing, lengths=None):
+    def fit(self, easting, northing, lengths=None, *, attitude=None, antenna_offset=None):
         """Decode the motion of every fix.
 
         Parameters
@@ -493,14 +493,37 @@ class CartMotionHMM:
         lengths : array_like of int, optional
             Numbers of consecutive rows that form independent sequences (for
             example survey lines or files), adding up to n; as in hmmlearn.
+        attitude : scipy.spatial.transform.Rotation, optional
+            The cart's attitude at each fix, measured (IMU) or estimated from the
+            track (:mod:`processing.orientation`, :mod:`processing.track_frames`).
+            With ``antenna_offset``, the motion is decoded from the ground-point
+            track (antenna − R·offset): the perturbations that the tilt explains are
+            taken out first and cannot be decoded as detours, the ambiguity the
+            report's section 5 names as its major source of error.
+        antenna_offset : array_like, shape (3,), optional
+            The antenna's offset from the ground point in the cart frame (FRD, m),
+            e.g. :func:`processing.orientation.mast_offset`.
 
         Returns
         -------
         CartMotionHMM
-            ``self``, fitted.
+            ``self``, fitted. ``ground_easting_`` and ``ground_northing_`` hold the
+            track the motion was decoded from.
         """
         p = self._checked_params()
         east, north = _coordinates(easting, northing)
+        if (attitude is None) != (antenna_offset is None):
+            raise SurveyError(
+                "attitude and antenna_offset go together",
+                fix="pass both (tilt-aware decoding) or neither",
+            )
+        if attitude is not None:
+            from .orientation import lever_arm_correction
+
+            east, north, _ = lever_arm_correction(
+                east, north, np.zeros(east.size), attitude, antenna_offset
+            )
+        self.ground_easting_, self.ground_northing_ = east, north
         n = east.size
         valid = np.isfinite(east) & np.isfinite(north)
         starts, stops = _chains(valid, _pieces(lengths, n))

@@ -264,3 +264,29 @@ def test_cart_model_matches_hmmlearn(sigma2):
     for k, kind in enumerate(MOTION_KINDS):
         kinds[:, k] = ref_post[:, hmm.state_kinds_ == kind].sum(axis=1)
     np.testing.assert_allclose(hmm.posterior_.to_numpy()[:-1], kinds, atol=1e-8)
+
+
+def test_tilt_aware_decoding_stops_mistaking_tilt_for_detours():
+    """Report section 5: tilt bumps look like small detours; attitude resolves it."""
+    from processing.orientation import attitude_from_euler, mast_offset
+    from processing.simulate import realistic_survey
+
+    sim = realistic_survey(sigma2=1e-6, seed=3, antenna_height=1.2, attitude=True, azimuth=25.0)
+    data, truth = sim.data, sim.truth
+    forward = truth["true_state"].to_numpy() == "forward"
+    detour = np.char.startswith(truth["true_state"].to_numpy().astype(str), "detour")
+    plain = CartMotionHMM().fit(data["easting"], data["northing"])
+    imu = attitude_from_euler(data["roll"], data["pitch"], data["heading"])
+    aware = CartMotionHMM().fit(
+        data["easting"], data["northing"], attitude=imu, antenna_offset=mast_offset(1.2)
+    )
+
+    def false_detours(model):
+        return int(np.char.startswith(model.states_[forward].astype(str), "detour").sum())
+
+    # the report's failure, reproduced, then removed
+    assert false_detours(plain) >= 20
+    assert false_detours(aware) <= false_detours(plain) // 4
+    # real detours are still found
+    found = np.char.startswith(aware.states_[detour].astype(str), "detour").mean()
+    assert found > 0.8
