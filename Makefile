@@ -6,8 +6,8 @@ STAMP := $(VENV)/.installed
 DEMO_OUT := demo_output
 
 # Debian packages the tests use as real clients: GDAL 3.6's ogrinfo and QGIS 3.22 (the LTR
-# Debian ships), run offscreen.
-SYSTEM_PACKAGES := gdal-bin python3-gdal python3-qgis qgis-providers
+# Debian ships), run offscreen; Chromium for the Workbench's real-browser test (Playwright).
+SYSTEM_PACKAGES := gdal-bin python3-gdal python3-qgis qgis-providers chromium
 
 .PHONY: install system-deps test lint format demo bench clean
 
@@ -22,7 +22,9 @@ system-deps:
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install -q --upgrade pip
-	$(BIN)/python -m pip install -q -e ".[test,distributed]"
+	$(BIN)/python -m pip install -q -e ".[test,distributed,widgets]"
+	# the notebooks' kernel, inside the venv (no global state); papermill asks for it by name
+	$(BIN)/python -m ipykernel install --sys-prefix --name python3 >/dev/null
 	touch $(STAMP)
 
 install: $(STAMP)
@@ -31,19 +33,19 @@ test: install system-deps
 	$(BIN)/python -m pytest
 
 lint: install
-	$(BIN)/ruff check processing tests benchmarks
-	$(BIN)/ruff format --check processing tests benchmarks
+	$(BIN)/ruff check processing cartgps_widgets tests benchmarks
+	$(BIN)/ruff format --check processing cartgps_widgets tests benchmarks
 
 format: install
-	$(BIN)/ruff format processing tests benchmarks
-	$(BIN)/ruff check --fix processing tests benchmarks
+	$(BIN)/ruff format processing cartgps_widgets tests benchmarks
+	$(BIN)/ruff check --fix processing cartgps_widgets tests benchmarks
 
 demo: install
-	mkdir -p $(DEMO_OUT)
-	$(BIN)/cartgps correct example_surveys/realistic_survey.csv --crs EPSG:32616 \
-		--antenna-height 1.2 --overwrite \
-		--out $(DEMO_OUT)/realistic_survey.gpkg
-	@echo "Open $(DEMO_OUT)/realistic_survey.gpkg in QGIS."
+	rm -rf $(DEMO_OUT)
+	TQDM_DISABLE=1 $(BIN)/cartgps report example_surveys/realistic_survey.csv --out $(DEMO_OUT) \
+		--crs EPSG:32616 --antenna-height 1.2 --emi-channel EM61 --emi-height 0.4 \
+		--mag-channel MAG --mag-height 0.3 --field-inclination 65 --field-declination 2
+	@echo "The report is $(DEMO_OUT)/survey_report.html; open $(DEMO_OUT)/*.gpkg in QGIS."
 
 bench: install
 	for b in benchmarks/bench_*.py; do $(BIN)/python $$b || exit 1; done

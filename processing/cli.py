@@ -4,7 +4,10 @@ Subcommands (see ``cartgps --help`` and DESIGN.md, which this follows):
 
 * ``cartgps simulate NAME --out FILE.csv``: one of the report's simulated surveys;
 * ``cartgps correct SURVEY --out OUT.gpkg``: correct the positions, write the ``fixes`` layer;
-* ``cartgps study gps-filters --out FILE.csv``: the report's filter study (sections 4.2-4.3).
+* ``cartgps process SURVEY... --out OUT``: correct, grid, pick, fit dipoles; or a campaign;
+* ``cartgps report SURVEY --out DIR``: the survey report notebook, run by papermill;
+* ``cartgps study {gps-filters,motion,dipole-sensitivity} --out FILE.csv``: the report's
+  Monte Carlo studies (sections 4.1-4.4), on Dask.
 
 Exit status 0 on success and 2 on bad input, with one message on stderr and no
 traceback; no output file is left behind on failure.
@@ -237,6 +240,26 @@ def _progress_printer():
     return update
 
 
+def _cmd_report(args):
+    from .report import run_report
+
+    params = {
+        "crs": args.crs,
+        "method": args.method,
+        "emi_channel": args.emi_channel,
+        "emi_height": args.emi_height,
+        "mag_channel": args.mag_channel,
+        "mag_height": args.mag_height,
+        "field_inclination": args.field_inclination,
+        "field_declination": args.field_declination,
+        "antenna_height": args.antenna_height,
+        "spacing": args.spacing,
+    }
+    html = run_report(args.survey, args.out, kernel_name=args.kernel, **params)
+    print(f"report: {html}")
+    return 0
+
+
 def _cmd_study(args):
     import pandas as pd
 
@@ -397,6 +420,22 @@ def build_parser():
     )
     p.add_argument("--overwrite", action="store_true", help="replace an existing output")
     p.set_defaults(func=_cmd_process)
+
+    p = sub.add_parser("report", help="run the survey report notebook (papermill) into a folder")
+    p.add_argument("survey", help="survey file")
+    p.add_argument("--out", required=True, help="output folder for the report and its files")
+    p.add_argument("--crs", default=None, help="CRS of the output, e.g. EPSG:32616")
+    p.add_argument("--method", choices=METHODS, default="auto", help="correction method")
+    p.add_argument("--emi-channel", default=None, metavar="C", help="EMI channel (mV)")
+    p.add_argument("--emi-height", type=_nonnegative_float, default=0.4, metavar="M")
+    p.add_argument("--mag-channel", default=None, metavar="C", help="total-field channel (nT)")
+    p.add_argument("--mag-height", type=_nonnegative_float, default=0.3, metavar="M")
+    p.add_argument("--field-inclination", type=float, default=None, metavar="DEG")
+    p.add_argument("--field-declination", type=float, default=None, metavar="DEG")
+    p.add_argument("--antenna-height", type=_nonnegative_float, default=None, metavar="M")
+    p.add_argument("--spacing", type=_positive_float, default=0.1, metavar="M")
+    p.add_argument("--kernel", default="python3", help="Jupyter kernel name (default python3)")
+    p.set_defaults(func=_cmd_report)
 
     p = sub.add_parser("study", help="run one of the report's Monte Carlo studies")
     p.add_argument("name", choices=STUDIES, metavar="STUDY", help=f"one of: {', '.join(STUDIES)}")

@@ -97,8 +97,13 @@ def main():
         "Point?field=depth:double&field=m2_m1:double&field=kind:string", "dipole_fits", "memory"
     )
     sym = QgsMarkerSymbol.createSimple(
-        {"name": "circle", "color": "255,255,255,0", "outline_color": "#D55E00",
-         "outline_width": "0.6", "size": "3"}
+        {
+            "name": "circle",
+            "color": "255,255,255,0",
+            "outline_color": "#D55E00",
+            "outline_width": "0.6",
+            "size": "3",
+        }
     )
     # sized by m2/m1: ordnance-like elongated targets (2-10) stand out
     sym.symbolLayer(0).setDataDefinedProperty(

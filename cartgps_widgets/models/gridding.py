@@ -1,0 +1,143 @@
+"""The gridding step: one channel at the corrected positions onto a masked grid."""
+
+from __future__ import annotations
+
+import numpy as np
+from traitlets import Any, Float, List, Unicode, observe
+
+from processing.errors import SurveyError
+
+from .base import PanelModel
+
+__all__ = ["GriddingModel", "channel_values"]
+
+
+def channel_values(survey, channel):
+    """The readings of a channel as floats (NaN where not numeric).
+
+    Raises
+    ------
+    processing.errors.ColumnError
+        The survey has no such column.
+    """
+    import pandas as pd
+
+    from processing.errors import ColumnError
+
+    if channel not in survey.table.columns:
+        raise ColumnError(
+            f"the survey has no channel '{channel}'",
+            path=survey.source,
+            column=channel,
+            fix=f"choose one of: {', '.join(map(str, survey.channels)) or '(no numeric channel)'}",
+        )
+    return pd.to_numeric(survey.table[channel], errors="coerce").to_numpy(float)
+
+
+class GriddingModel(PanelModel):
+    """Grid a channel with :func:`processing.gridding.grid`, background level removed.
+
+    The level is taken out per line as :func:`processing.pipeline.process_survey`
+    does, so the grid is the one the report picks and fits on.
+
+    Traits
+    ------
+    channel : str
+        The channel (a column of the survey); the first channel when empty.
+    channels : list of str
+        The survey's channels.
+    spacing : float
+        Cell size (m).
+    method : str
+        Interpolation (:data:`processing.gridding.GRID_METHODS`).
+    max_distance : float or None
+        Mask cells farther than this (m) from every datum; None masks only
+        outside the data's hull.
+    grid : processing.gridding.Grid or None
+        The last grid made (also ``shared.grids[channel]``).
+
+    Examples
+    --------
+    >>> from cartgps_widgets.models import LoaderModel
+    >>> loader = LoaderModel(path="example_surveys/realistic_survey.csv", crs="EPSG:32616")
+    >>> _ = loader.load()
+    >>> loader.shared.correction = __import__("processing").correct(loader.shared.survey, "lpf")
+    >>> GriddingModel(loader.shared, channel="EM61", spacing=0.2).run().spacing
+    0.2
+    """
+
+    parameters = ("spacing",)
+    depends_on = ("survey", "correction")
+
+    channel = Unicode("")
+    channels = List(Unicode())
+    spacing = Float(0.1)
+    method = Unicode("linear")
+    max_distance = Float(0.5, allow_none=True)
+    grid = Any(None, allow_none=True)
+
+    def __init__(self, shared=None, **kwargs):
+        super().__init__(shared, **kwargs)
+        self.shared.observe(self._survey_changed, names="survey")
+        self._survey_changed(None)
+
+    def _survey_changed(self, change):
+        survey = self.shared.survey
+        self.channels = [] if survey is None else [str(c) for c in survey.channels]
+        if self.channels and self.channel not in self.channels:
+            self.channel = self.channels[0]
+        self.grid = None
+
+    @observe("method")
+    def _check_method(self, change):
+        from processing.gridding import GRID_METHODS
+
+        if change["new"] not in GRID_METHODS:
+            self.method = change["old"]
+            raise SurveyError(
+                f"unknown gridding method {change['new']!r}", fix=f"choose one of {GRID_METHODS}"
+            )
+
+    def grid_channel(self, channel):
+        """Grid ``channel`` with this panel's settings into ``shared.grids``; return the grid."""
+        from processing.gridding import grid
+        from processing.pipeline import remove_level
+
+        survey = self.shared.require_survey()
+        correction = self.shared.require_correction()
+        values = channel_values(survey, channel)
+        east, north = correction.easting, correction.northing
+        ok = np.isfinite(east) & np.isfinite(north) & np.isfinite(values)
+        line = survey.get("line")
+        clean = remove_level(values[ok], line=None if line is None else np.asarray(line)[ok])
+        result = grid(
+            east[ok],
+            north[ok],
+            clean,
+            spacing=self.spacing,
+            method=self.method,
+            max_distance=self.max_distance,
+            crs=survey.crs,
+            channel=channel,
+        )
+        self.shared.grids = {**self.shared.grids, channel: result}
+        return result
+
+    def run(self):
+        """Grid ``channel``.
+
+        Returns
+        -------
+        processing.gridding.Grid
+        """
+        with self.task(f"gridding {self.channel}"):
+            if not self.channel:
+                raise SurveyError("no channel chosen", fix="choose a channel to grid")
+            self.report(0.3, f"gridding {self.channel}")
+            self.grid = self.grid_channel(self.channel)
+            finite = np.isfinite(self.grid.values)
+            self.status = (
+                f"{self.channel}: {self.grid.shape[1]} × {self.grid.shape[0]} cells of "
+                f"{self.spacing:g} m, {100 * finite.mean():.0f} % unmasked"
+            )
+        return self.grid

@@ -1,0 +1,15 @@
+"""Panel views (ipywidgets): each only links widgets to its model's traits and draws figures."""
+
+from .panels import DipolesView, ExportView, FiltersView, GriddingView, LoaderView, SegmentationView
+from .workbench import TITLES, Workbench
+
+__all__ = [
+    "TITLES",
+    "DipolesView",
+    "ExportView",
+    "FiltersView",
+    "GriddingView",
+    "LoaderView",
+    "SegmentationView",
+    "Workbench",
+]

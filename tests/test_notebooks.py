@@ -1,0 +1,163 @@
+"""Every notebook runs under papermill on a real kernel, on small parameters."""
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import nbformat
+import papermill
+import pytest
+
+from processing.errors import SurveyError
+from processing.report import run_report
+
+ROOT = Path(__file__).resolve().parents[1]
+NOTEBOOKS = ROOT / "notebooks"
+EXAMPLE = ROOT / "example_surveys" / "realistic_survey.csv"
+KERNEL = "python3"
+
+
+def ensure_kernel():
+    """Install the venv's ``python3`` kernelspec (inside sys.prefix: no global state)."""
+    spec = Path(sys.prefix) / "share" / "jupyter" / "kernels" / KERNEL / "kernel.json"
+    if not spec.is_file() or json.loads(spec.read_text())["argv"][0] != sys.executable:
+        subprocess.run(
+            [sys.executable, "-m", "ipykernel", "install", "--sys-prefix", "--name", KERNEL],
+            check=True,
+            capture_output=True,
+        )
+
+
+@pytest.fixture(scope="module", autouse=True)
+def kernel():
+    ensure_kernel()
+    os.environ["TQDM_DISABLE"] = "1"
+
+
+def _errors(path):
+    book = nbformat.read(path, as_version=4)
+    return [
+        output
+        for cell in book.cells
+        if cell.cell_type == "code"
+        for output in cell.get("outputs", [])
+        if output.get("output_type") == "error"
+    ]
+
+
+@pytest.mark.parametrize("path", sorted(NOTEBOOKS.glob("*.ipynb")), ids=lambda p: p.name)
+def test_notebooks_stored_without_outputs(path):
+    book = nbformat.read(path, as_version=4)
+    nbformat.validate(book)
+    for cell in book.cells:
+        if cell.cell_type == "code":
+            assert cell.outputs == [] and cell.execution_count is None, path.name
+    tagged = [c for c in book.cells if "parameters" in c.metadata.get("tags", [])]
+    assert len(tagged) == 1, f"{path.name} needs one cell tagged 'parameters'"
+
+
+def test_survey_report(tmp_path):
+    out = tmp_path / "report"
+    html = run_report(
+        EXAMPLE,
+        out,
+        kernel_name=KERNEL,
+        crs="EPSG:32616",
+        antenna_height=1.2,
+        mag_channel=None,  # small: EMI only, coarser grid
+        spacing=0.2,
+    )
+    assert html == out / "survey_report.html" and html.stat().st_size > 10_000
+    assert not _errors(out / "survey_report.ipynb")
+    pngs = sorted(p.name for p in out.glob("*.png"))
+    assert len(pngs) >= 3 and {"tracks.png", "segmentation.png", "grid_EM61.png"} <= set(pngs)
+    assert (out / "realistic_survey.gpkg").is_file()
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["parameters"]["spacing"] == 0.2 and summary["parameters"]["mag_channel"] is None
+    assert summary["fits"] and summary["files"]["figures"] == sorted(
+        summary["files"]["figures"], key=summary["files"]["figures"].index
+    )
+    text = html.read_text()
+    assert "data:image/png;base64" in text  # static figures, readable offline
+    assert "read_survey(" not in text  # no input cells
+    assert "target_easting" in text and "antenna_height" in text  # fits and parameters
+
+
+def test_run_report_rejects_bad_parameters(tmp_path):
+    with pytest.raises(SurveyError, match="no such survey file"):
+        run_report(tmp_path / "none.csv", tmp_path / "out")
+    with pytest.raises(SurveyError, match="takes no parameter 'detours'"):
+        run_report(EXAMPLE, tmp_path / "out", detours=3)
+    with pytest.raises(SurveyError, match="spacing"):
+        run_report(EXAMPLE, tmp_path / "out", spacing=-1)
+    with pytest.raises(SurveyError, match="unknown correction method"):
+        run_report(EXAMPLE, tmp_path / "out", method="kalman")
+    assert not (tmp_path / "out").exists()  # nothing ran
+
+
+def test_run_report_failure_inside_the_notebook(tmp_path):
+    with pytest.raises(SurveyError, match="the report failed: ColumnError"):
+        run_report(
+            EXAMPLE,
+            tmp_path / "out",
+            kernel_name=KERNEL,
+            crs="EPSG:32616",
+            antenna_height=1.2,
+            emi_channel="EM99",
+            mag_channel=None,
+            spacing=0.3,
+        )
+
+
+def _run(name, tmp_path, *, with_out_dir=True, **parameters):
+    out = tmp_path / name
+    if with_out_dir:
+        parameters["out_dir"] = str(out)
+    executed = tmp_path / f"{name}.ipynb"
+    papermill.execute_notebook(
+        str(NOTEBOOKS / f"{name}.ipynb"),
+        str(executed),
+        parameters=parameters,
+        kernel_name=KERNEL,
+        cwd=str(NOTEBOOKS),
+        progress_bar=False,
+    )
+    assert not _errors(executed)
+    return out, executed
+
+
+def test_workbench_notebook(tmp_path):
+    _, executed = _run("workbench", tmp_path, with_out_dir=False, survey_path=str(EXAMPLE))
+    book = nbformat.read(executed, as_version=4)
+    shown = [
+        o
+        for c in book.cells
+        for o in c.get("outputs", [])
+        if "application/vnd.jupyter.widget-view+json" in o.get("data", {})
+    ]
+    assert shown, "the Workbench was not displayed"
+    assert "'survey_path'" in str(book.cells[-1].outputs)
+
+
+def test_gps_error_study_notebook(tmp_path):
+    out, _ = _run("gps_error_study", tmp_path, realizations=2)
+    assert len(list(out.glob("*.png"))) >= 3 and (out / "gps_filter_study.csv").is_file()
+
+
+def test_motion_study_notebook(tmp_path):
+    out, _ = _run("motion_study", tmp_path, realizations=1)
+    assert len(list(out.glob("*.png"))) >= 3 and (out / "motion_study.csv").is_file()
+
+
+def test_dipole_sensitivity_notebook(tmp_path):
+    out, _ = _run(
+        "dipole_sensitivity",
+        tmp_path,
+        realizations=2,
+        n_starts=2,
+        emi_simulations=[1],
+        mag_simulations=[1],
+    )
+    assert len(list(out.glob("*.png"))) >= 3 and (out / "dipole_sensitivity.csv").is_file()
