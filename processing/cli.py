@@ -19,7 +19,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from .errors import OutputError, SurveyError
+from .errors import SurveyError
 from .survey import ROLES
 
 __all__ = ["main", "build_parser"]
@@ -57,6 +57,47 @@ def _tilt_options(parser):
     )
 
 
+def _job_options(p):
+    """Options of the whole job (channels, heights, field, grid): process and report share them."""
+    p.add_argument("--emi-channel", default=None, metavar="C", help="EMI channel (mV)")
+    p.add_argument(
+        "--emi-height",
+        type=_nonnegative_float,
+        default=0.4,
+        metavar="M",
+        help="EMI sensor height above the ground (m, default 0.4)",
+    )
+    p.add_argument("--mag-channel", default=None, metavar="C", help="total-field channel (nT)")
+    p.add_argument(
+        "--mag-height",
+        type=_nonnegative_float,
+        default=0.3,
+        metavar="M",
+        help="magnetometer height above the ground (m, default 0.3)",
+    )
+    p.add_argument(
+        "--field-inclination",
+        type=float,
+        default=None,
+        metavar="DEG",
+        help="Earth's field inclination (degrees, positive down)",
+    )
+    p.add_argument(
+        "--field-declination",
+        type=float,
+        default=None,
+        metavar="DEG",
+        help="Earth's field declination (degrees east of north)",
+    )
+    p.add_argument(
+        "--spacing",
+        type=_positive_float,
+        default=0.1,
+        metavar="M",
+        help="grid cell size (m, default 0.1)",
+    )
+
+
 def _nonnegative_float(text):
     value = float(text)
     if not value >= 0:
@@ -65,26 +106,9 @@ def _nonnegative_float(text):
 
 
 def _check_new_output(path, overwrite, *inputs):
-    path = Path(path)
-    for source in inputs:
-        if source is not None and path.exists() and Path(source).exists():
-            if path.resolve() == Path(source).resolve():
-                raise OutputError(
-                    "the output is the input file; cartgps never writes over its input",
-                    path=path,
-                    fix="choose another output name",
-                )
-    if path.exists() and not overwrite:
-        raise OutputError(
-            "the output file exists already", path=path, fix="pass --overwrite to replace it"
-        )
-    if not path.parent.is_dir():
-        raise OutputError(
-            f"the output folder {path.parent} does not exist",
-            path=path,
-            fix="create the folder first or choose another output path",
-        )
-    return path
+    from .export import check_output
+
+    return check_output(path, overwrite=overwrite, inputs=inputs)
 
 
 def _write_csv_atomically(frame, path):
@@ -357,43 +381,7 @@ def build_parser():
         nargs="+",
         help="survey file; several files, a folder or a glob make a campaign (--out a folder)",
     )
-    p.add_argument("--emi-channel", default=None, metavar="C", help="EMI channel (mV)")
-    p.add_argument(
-        "--emi-height",
-        type=_nonnegative_float,
-        default=0.4,
-        metavar="M",
-        help="EMI sensor height above the ground (m, default 0.4)",
-    )
-    p.add_argument("--mag-channel", default=None, metavar="C", help="total-field channel (nT)")
-    p.add_argument(
-        "--mag-height",
-        type=_nonnegative_float,
-        default=0.3,
-        metavar="M",
-        help="magnetometer height above the ground (m, default 0.3)",
-    )
-    p.add_argument(
-        "--field-inclination",
-        type=float,
-        default=None,
-        metavar="DEG",
-        help="Earth's field inclination (degrees, positive down)",
-    )
-    p.add_argument(
-        "--field-declination",
-        type=float,
-        default=None,
-        metavar="DEG",
-        help="Earth's field declination (degrees east of north)",
-    )
-    p.add_argument(
-        "--spacing",
-        type=_positive_float,
-        default=0.1,
-        metavar="M",
-        help="grid cell size (m, default 0.1)",
-    )
+    _job_options(p)
     p.add_argument("--method", choices=METHODS, default="auto", help="correction method")
     p.add_argument("--crs", default=None, help="CRS of the output, e.g. EPSG:32616")
     p.add_argument(
@@ -426,14 +414,14 @@ def build_parser():
     p.add_argument("--out", required=True, help="output folder for the report and its files")
     p.add_argument("--crs", default=None, help="CRS of the output, e.g. EPSG:32616")
     p.add_argument("--method", choices=METHODS, default="auto", help="correction method")
-    p.add_argument("--emi-channel", default=None, metavar="C", help="EMI channel (mV)")
-    p.add_argument("--emi-height", type=_nonnegative_float, default=0.4, metavar="M")
-    p.add_argument("--mag-channel", default=None, metavar="C", help="total-field channel (nT)")
-    p.add_argument("--mag-height", type=_nonnegative_float, default=0.3, metavar="M")
-    p.add_argument("--field-inclination", type=float, default=None, metavar="DEG")
-    p.add_argument("--field-declination", type=float, default=None, metavar="DEG")
-    p.add_argument("--antenna-height", type=_nonnegative_float, default=None, metavar="M")
-    p.add_argument("--spacing", type=_positive_float, default=0.1, metavar="M")
+    _job_options(p)
+    p.add_argument(
+        "--antenna-height",
+        type=_nonnegative_float,
+        default=None,
+        metavar="M",
+        help="GPS antenna height above the ground point along the mast (m)",
+    )
     p.add_argument("--kernel", default="python3", help="Jupyter kernel name (default python3)")
     p.set_defaults(func=_cmd_report)
 

@@ -32,6 +32,7 @@ from .errors import OutputError
 __all__ = [
     "FIXES_COLUMNS",
     "GPKG_VERSION",
+    "check_output",
     "VECTOR_LAYERS",
     "GeoPackageContents",
     "fixes_table",
@@ -172,20 +173,38 @@ def fixes_table(survey, correction):
     return layer, {str(k): v for k, v in mapping.items()}
 
 
-def _check_output(path, survey, overwrite):
+def check_output(path, *, overwrite=False, inputs=()):
+    """Refuse an output path that must not be written; return it as a Path.
+
+    Never the input itself, never an existing file without ``overwrite``, never
+    into a missing folder.
+
+    Parameters
+    ----------
+    path : str or Path
+        The output file.
+    overwrite : bool
+        Whether an existing output may be replaced.
+    inputs : sequence of str or Path
+        The inputs of the run.
+
+    Returns
+    -------
+    Path
+
+    Raises
+    ------
+    OutputError
+    """
     path = Path(path)
-    if path.suffix.lower() != ".gpkg":
-        raise OutputError(
-            "the output must be a GeoPackage", path=path, fix="give a file name ending in .gpkg"
-        )
-    source = getattr(survey, "source", None)
-    if source is not None and Path(source).exists() and path.exists():
-        if os.path.samefile(source, path):
-            raise OutputError(
-                "the output is the input file; cartgps never writes over its input",
-                path=path,
-                fix="choose another output name",
-            )
+    for source in inputs:
+        if source is not None and Path(source).exists() and path.exists():
+            if os.path.samefile(source, path):
+                raise OutputError(
+                    "the output is the input file; cartgps never writes over its input",
+                    path=path,
+                    fix="choose another output name",
+                )
     if path.exists() and not overwrite:
         raise OutputError(
             "the output file exists already", path=path, fix="pass --overwrite to replace it"
@@ -197,6 +216,15 @@ def _check_output(path, survey, overwrite):
             fix="create the folder first or choose another output path",
         )
     return path
+
+
+def _check_output(path, survey, overwrite):
+    path = Path(path)
+    if path.suffix.lower() != ".gpkg":
+        raise OutputError(
+            "the output must be a GeoPackage", path=path, fix="give a file name ending in .gpkg"
+        )
+    return check_output(path, overwrite=overwrite, inputs=[getattr(survey, "source", None)])
 
 
 def grid_table_name(channel):

@@ -185,3 +185,14 @@ def test_console_script_is_installed():
     exe = Path(sys.executable).with_name("cartgps")
     result = subprocess.run([exe, "--help"], capture_output=True, text=True)
     assert result.returncode == 0 and "correct" in result.stdout
+
+
+def test_report_and_process_refuse_bad_input_cleanly(tmp_path, mixed_csv):
+    path, _ = mixed_csv
+    missing = run("report", tmp_path / "nope.csv", "--out", tmp_path / "rep")
+    assert missing.returncode == 2 and "Traceback" not in missing.stderr
+    assert "nope.csv" in missing.stderr
+    nochan = run("process", path, "--emi-channel", "EM99", "--out", tmp_path / "p.gpkg")
+    assert nochan.returncode == 2 and "EM99" in nochan.stderr and "Traceback" not in nochan.stderr
+    assert "EM61_ch1" in nochan.stderr  # the message lists the channels there are
+    assert not (tmp_path / "p.gpkg").exists()

@@ -8,24 +8,14 @@ from pathlib import Path
 from traitlets import Dict, Int, List, Unicode
 
 from processing.errors import SurveyError
+from processing.survey import ROLES
 
 from .base import PanelModel
 
 __all__ = ["LoaderModel", "COLUMN_ROLES", "AUTO"]
 
-#: Roles the loader lets the analyst assign (see ``processing.survey.ROLES``).
-COLUMN_ROLES = (
-    "easting",
-    "northing",
-    "latitude",
-    "longitude",
-    "elevation",
-    "time",
-    "line",
-    "roll",
-    "pitch",
-    "heading",
-)
+#: Roles the loader lets the analyst assign: the survey's canonical roles.
+COLUMN_ROLES = ROLES
 #: The column choice that leaves a role to the reader's aliases.
 AUTO = ""
 
