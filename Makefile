@@ -29,12 +29,12 @@ $(STAMP): pyproject.toml
 
 install: $(STAMP)
 
-test: install system-deps
+test: install system-deps lint
 	$(BIN)/python -m pytest
 
 lint: install
-	$(BIN)/ruff check processing cartgps_widgets tests benchmarks
-	$(BIN)/ruff format --check processing cartgps_widgets tests benchmarks
+	$(BIN)/ruff check processing cartgps_widgets tests benchmarks example_surveys
+	$(BIN)/ruff format --check processing cartgps_widgets tests benchmarks example_surveys
 
 format: install
 	$(BIN)/ruff format processing cartgps_widgets tests benchmarks

@@ -9,9 +9,8 @@ import numpy as np
 import pandas as pd
 import pyogrio
 import pytest
-from test_filters import brute_linear_predictive, brute_lowpass
-
 from conftest import REAL
+from test_filters import brute_linear_predictive, brute_lowpass
 
 CARTGPS = [sys.executable, "-m", "processing.cli"]
 

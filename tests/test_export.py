@@ -49,7 +49,8 @@ def test_case_insensitive_collisions_get_a_suffix(small_survey, tmp_path):
     out = write_geopackage(tmp_path / "s.gpkg", small_survey, correct(small_survey, "raw"))
     back = pyogrio.read_dataframe(out, layer="fixes")
     assert "EASTING_input" in back.columns and "fid_input" in back.columns
-    mapping = json.loads(pyogrio.read_info(out, layer="fixes")["dataset_metadata"]["column_mapping"])
+    meta = pyogrio.read_info(out, layer="fixes")["dataset_metadata"]
+    mapping = json.loads(meta["column_mapping"])
     assert mapping["EASTING"] == "EASTING_input"
 
 

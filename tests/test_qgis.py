@@ -14,7 +14,6 @@ import pytest
 from processing import read_survey, write_geopackage
 from processing.export import VECTOR_LAYERS, read_geopackage
 from processing.gridding import NODATA
-from processing.pipeline import process_survey
 from processing.sensors import BuriedTarget
 from processing.simulate import realistic_survey
 

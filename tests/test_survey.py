@@ -30,13 +30,23 @@ def test_geographic_crs_is_refused():
 
 def test_missing_canonical_column():
     with pytest.raises(ColumnError, match="'northing'"):
-        Survey(pd.DataFrame({"easting": [0.0, 1.0], "has_fix": True}),
-               table=pd.DataFrame({"a": [1, 2]}), crs="EPSG:32616")
+        Survey(
+            pd.DataFrame({"easting": [0.0, 1.0], "has_fix": True}),
+            table=pd.DataFrame({"a": [1, 2]}),
+            crs="EPSG:32616",
+        )
 
 
 def test_channels_are_the_numeric_columns_no_role_took():
     fixes = pd.DataFrame({"easting": [0.0, 1.0], "northing": [0.0, 0.0], "has_fix": True})
-    table = pd.DataFrame({"E": [0.0, 1.0], "N": [0.0, 0.0], "EM61": [1.0, 2.0], "Op": ["a", "b"],
-                          "ok": [True, False]})
+    table = pd.DataFrame(
+        {
+            "E": [0.0, 1.0],
+            "N": [0.0, 0.0],
+            "EM61": [1.0, 2.0],
+            "Op": ["a", "b"],
+            "ok": [True, False],
+        }
+    )
     s = Survey(fixes, table=table, crs="EPSG:32616", roles={"easting": "E", "northing": "N"})
     assert s.channels == ["EM61"]
