@@ -141,6 +141,16 @@ def fixes_table(survey, correction):
     import geopandas
     import shapely
 
+    frame, mapping = _fixes_frame(survey, correction)
+    east, north = frame["easting"].to_numpy(float), frame["northing"].to_numpy(float)
+    ok = np.isfinite(east) & np.isfinite(north)
+    geometry = np.full(len(frame), None, dtype=object)
+    geometry[ok] = shapely.points(east[ok], north[ok])
+    return geopandas.GeoDataFrame(frame, geometry=geometry, crs=survey.crs.to_wkt()), mapping
+
+
+def _fixes_frame(survey, correction):
+    """The ``fixes`` attributes (no geometry) and the input-to-layer column mapping."""
     mapping = _carried_names(survey)
     n = len(survey)
     east = np.asarray(correction.easting, dtype=float)
@@ -166,11 +176,73 @@ def fixes_table(survey, correction):
     carried = survey.table.rename(columns=mapping)
     carried = carried.drop(columns=[c for c in ("easting_raw", "northing_raw") if c in carried])
     frame = pd.concat([frame, carried], axis=1)
+    return frame, {str(k): v for k, v in mapping.items()}
+
+
+def _point_wkb(east, north):
+    """Little-endian WKB points as an Arrow binary array, null where the position is NaN.
+
+    Built straight from the coordinate buffers: for a million fixes this is ~0.1 s,
+    against seconds for shapely geometries converted back to WKB.
+    """
+    import pyarrow as pa
+
     ok = np.isfinite(east) & np.isfinite(north)
-    geometry = np.full(n, None, dtype=object)
-    geometry[ok] = shapely.points(east[ok], north[ok])
-    layer = geopandas.GeoDataFrame(frame, geometry=geometry, crs=survey.crs.to_wkt())
-    return layer, {str(k): v for k, v in mapping.items()}
+    rec = np.empty(
+        int(ok.sum()), dtype=[("order", "u1"), ("type", "<u4"), ("x", "<f8"), ("y", "<f8")]
+    )
+    rec["order"], rec["type"], rec["x"], rec["y"] = 1, 1, east[ok], north[ok]
+    offsets = np.zeros(east.size + 1, dtype=np.int32)
+    offsets[1:] = np.cumsum(np.where(ok, rec.itemsize, 0))
+    validity = None if ok.all() else pa.py_buffer(np.packbits(ok, bitorder="little"))
+    return pa.BinaryArray.from_buffers(
+        pa.binary(),
+        east.size,
+        [validity, pa.py_buffer(offsets), pa.py_buffer(rec.tobytes())],
+        null_count=int((~ok).sum()),
+    )
+
+
+def _write_fixes(path, frame, crs_wkt, metadata):
+    """The ``fixes`` layer, first in a new file: through Arrow when pyarrow is there."""
+    import pyogrio
+
+    options = {"VERSION": GPKG_VERSION}
+    if not _HAS_ARROW:
+        import geopandas
+        import shapely
+
+        east, north = frame["easting"].to_numpy(float), frame["northing"].to_numpy(float)
+        ok = np.isfinite(east) & np.isfinite(north)
+        geometry = np.full(len(frame), None, dtype=object)
+        geometry[ok] = shapely.points(east[ok], north[ok])
+        layer = geopandas.GeoDataFrame(frame, geometry=geometry, crs=crs_wkt)
+        pyogrio.write_dataframe(
+            layer,
+            path,
+            layer="fixes",
+            driver="GPKG",
+            geometry_type="Point",
+            dataset_options=options,
+            dataset_metadata=metadata,
+        )
+        return
+    import pyarrow as pa
+
+    table = pa.Table.from_pandas(frame, preserve_index=False)
+    geometry = _point_wkb(frame["easting"].to_numpy(float), frame["northing"].to_numpy(float))
+    table = table.append_column("geom", geometry)
+    pyogrio.write_arrow(
+        table,
+        path,
+        layer="fixes",
+        driver="GPKG",
+        geometry_name="geom",
+        geometry_type="Point",
+        crs=crs_wkt,
+        dataset_options=options,
+        dataset_metadata=metadata,
+    )
 
 
 def check_output(path, *, overwrite=False, inputs=()):
@@ -573,8 +645,8 @@ def write_geopackage(
                 path=car,
                 fix="pass --overwrite to replace it",
             )
-    layer, mapping = fixes_table(survey, correction)
-    crs = layer.crs
+    frame, mapping = _fixes_frame(survey, correction)
+    crs = survey.crs.to_wkt()
     source = getattr(survey, "source", None)
     provenance = {
         "cartgps_version": __version__,
@@ -586,7 +658,6 @@ def write_geopackage(
         "crs": survey.crs.to_string(),
     }
     vectors = {
-        "fixes": layer,
         "track_raw": _track_layer(survey, survey.easting, survey.northing, crs),
         "track_corrected": _track_layer(survey, correction.easting, correction.northing, crs),
         "segments": _segments_layer(survey, correction, crs),
@@ -597,10 +668,9 @@ def write_geopackage(
     tmp = path.with_name(f".{path.stem}.{tag}.gpkg")
     tmp_cars = [car.with_name(f".{car.stem}.{tag}.tif") for car in sidecars]
     try:
-        for name in VECTOR_LAYERS:
-            _write_vector(
-                tmp, name, vectors[name], metadata=provenance if name == "fixes" else None
-            )
+        _write_fixes(tmp, frame, crs, provenance)
+        for name in VECTOR_LAYERS[1:]:
+            _write_vector(tmp, name, vectors[name])
         for g in grid_list:
             _write_grid(tmp, g)
         _write_styles(tmp, VECTOR_LAYERS)
