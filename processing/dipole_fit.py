@@ -1446,6 +1446,8 @@ def fit_seeded(
             starts.append(jitter)
         result, n_run = _multistart(problem, starts, lower, upper)
         dipoles, ss_res = _summarise(problem, result, n_run, noise is not None, field_angles)
+        if weights is not None:
+            ss_res = 2.0 * float(result.cost)  # weighted: per-datum noise (e.g. position error)
         log_term = n * math.log(max(ss_res / n, np.finfo(float).tiny))
         k = size * count
         row = {
@@ -1472,7 +1474,9 @@ def fit_seeded(
     fits[current[2]["n_dipoles"]] = current[1]
     table.append(current[2])
     while prune and current[2]["n_dipoles"] > 1:
-        weakest = int(np.argmin([_strength(kind, d) for d in current[1]]))
+        # weakest by its signal over these data: a shallow tiny dipole fitting a
+        # wiggle can out-rank a deep real one by polarisability over depth⁶
+        weakest = int(np.argmin([_energy(flat, d) for d in current[1]]))
         keep = np.delete(current[0].reshape(-1, size), weakest, axis=0).ravel()
         smaller = solve(keep)
         table.append(smaller[2])
@@ -1494,7 +1498,7 @@ def fit_seeded(
             break
         current = larger
         fits[current[2]["n_dipoles"]] = current[1]
-    order = np.argsort([_strength(kind, d) for d in current[1]])[::-1]
+    order = np.argsort([_energy(flat, d) for d in current[1]])[::-1]
     return MultiDipoleFit(
         kind=kind,
         n_dipoles=current[2]["n_dipoles"],
@@ -1634,6 +1638,12 @@ def refine_joint(
     )
     dipoles, _ = _summarise(problem, polished, 1, noise is not None, field_angles)
     return dipoles
+
+
+def _energy(flat, fit):
+    """Sum of squares of one dipole's predicted signal at the sensors ``flat``."""
+    value = fit.predict(flat[0], flat[1], flat[2])
+    return float(value @ value)
 
 
 def _strength(kind, fit):

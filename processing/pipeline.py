@@ -17,7 +17,9 @@ __all__ = [
     "DEDUPE_DISTANCE",
     "DEFAULT_SPACING",
     "FIT_RADIUS",
+    "EMI_SEPARATION",
     "MIN_COHERENCE",
+    "MIN_SIGNAL",
     "PICK_N_SIGMA",
     "ProcessResult",
     "fits_table",
@@ -40,6 +42,19 @@ FIT_DEPTH_BOUNDS = (0.05, 3.0)
 RESIDUAL_ROUNDS = 1
 #: Fits explaining less than this share of their window's variance are flagged unreliable.
 MIN_COHERENCE = 0.8
+#: EMI picking separation (m): close pairs (0.6 m apart) keep a peak each; BIC drops extras.
+EMI_SEPARATION = 0.5
+#: Dipoles whose largest predicted signal in their window is below this many noise
+#: standard deviations are dropped (they fit wiggles, not targets).
+MIN_SIGNAL = 3.0
+#: Data error besides the instrument noise, as a fraction of the reading: position
+#: errors of a few centimetres misfit a strong, shallow anomaly by several per cent,
+#: far more than the noise. Used by the group refinement's weights; 0 (off) because
+#: 0.05 for EMI gained nothing on benchmarks/bench_targets.py.
+RELATIVE_ERROR = {"emi": 0.0, "mag": 0.0}
+#: Channels whose window fits are refined jointly in groups (magnetic window fits left
+#: unrefined scored 0.70 on benchmarks/bench_targets.py, group-refined 0.58).
+REFINE_KINDS = ("emi",)
 
 
 @dataclass(eq=False)
@@ -283,6 +298,115 @@ def _refine(kind, east, north, height, clean, rows, radius, fit_kwargs):
     return out
 
 
+def _window(east, north, ok, centres, radius):
+    """Indices of the usable data within ``radius`` of any of ``centres``."""
+    near = np.zeros(east.shape, bool)
+    for e0, n0 in centres:
+        near |= np.hypot(east - e0, north - n0) <= radius
+    return np.flatnonzero(near & ok)
+
+
+def _model_at(fits, east, north, height):
+    total = np.zeros(east.shape)
+    for fit in fits:
+        total += fit.predict(east, north, np.full(east.shape, float(height)))
+    return total
+
+
+def _position(fit):
+    return fit.parameters["target_easting"], fit.parameters["target_northing"]
+
+
+def _errors(data, noise, relative=0.0):
+    """Per-datum standard deviation: instrument noise and a relative (position) error."""
+    base = noise if np.isfinite(noise) and noise > 0 else max(1e-3 * np.abs(data).max(), 1e-12)
+    return np.sqrt(base**2 + (relative * np.abs(data)) ** 2)
+
+
+def _keep_strong(fits, east, north, height, noise):
+    """The physical fits whose predicted signal somewhere in the window is clearly above noise."""
+    kept = []
+    for fit in fits:
+        if not _acceptable(fit):
+            continue
+        peak = np.max(np.abs(fit.predict(east, north, np.full(east.shape, float(height)))))
+        if np.isfinite(noise) and peak < MIN_SIGNAL * noise:
+            continue
+        kept.append(fit)
+    return kept
+
+
+def _refine_cluster(kind, east, north, height, data, index, fits, noise, fit_kwargs, noise_sd=None):
+    """Refine one cluster's dipoles jointly on its window; keep the old ones if worse."""
+    from .dipole_fit import refine_joint
+
+    noise_sd = noise if noise_sd is None else noise_sd
+    if not fits or index.size <= 10 * len(fits):
+        return fits
+    e, n = east[index], north[index]
+    sd = _errors(data, noise_sd, RELATIVE_ERROR[kind])
+    before = (data - _model_at(fits, e, n, height)) / sd
+    try:
+        joint = refine_joint(
+            kind,
+            e,
+            n,
+            np.full(index.size, float(height)),
+            data,
+            fits,
+            noise=sd,
+            **fit_kwargs,
+        )
+    except (ValueError, np.linalg.LinAlgError):
+        return fits
+    after = (data - _model_at(joint, e, n, height)) / sd
+    if not float(after @ after) < float(before @ before):
+        return fits
+    out = []
+    for old, fit in zip(fits, joint, strict=True):
+        moved = np.hypot(*(np.subtract(_position(fit), _position(old))))
+        out.append(fit if _acceptable(fit) and moved < 0.5 else old)
+    return _keep_strong(out, e, n, height, noise)
+
+
+def _pick_options(kind):
+    return {"min_separation": EMI_SEPARATION} if kind == "emi" else {}
+
+
+def _refine_groups(kind, east, north, height, clean, rows, radius, noise, fit_kwargs):
+    """Refine the dipoles jointly group by group (chains of fits closer than ``radius``).
+
+    Small joint problems instead of one over the survey: each group's window is the
+    data within ``radius`` of its dipoles (other groups' models are not subtracted:
+    a spurious dipole of one group would then corrupt its neighbours' data).
+    """
+    if not rows or kind not in REFINE_KINDS:
+        return rows
+    ok = np.isfinite(east) & np.isfinite(north) & np.isfinite(clean)
+    fe = np.array([_position(f)[0] for _, f, _ in rows])
+    fn = np.array([_position(f)[1] for _, f, _ in rows])
+    labels = _groups(fe, fn, 0.5 * radius)
+    fits = [f for _, f, _ in rows]
+    for label in np.unique(labels):
+        member = np.flatnonzero(labels == label)
+        index = _window(east, north, ok, list(zip(fe[member], fn[member], strict=True)), radius)
+        if index.size <= 10 * member.size:
+            continue
+        data = clean[index]
+        group = [fits[j] for j in member]
+        refined = _refine_cluster(
+            kind, east, north, height, data, index, group, np.nan, fit_kwargs, noise_sd=noise
+        )
+        if len(refined) == len(group):
+            for j, fit in zip(member, refined, strict=True):
+                fits[j] = fit
+    out = []
+    for (meta, _, n_dipoles), fit in zip(rows, fits, strict=True):
+        meta = dict(meta, reliable=bool(fit.coherence >= MIN_COHERENCE and fit.converged))
+        out.append((meta, fit, n_dipoles))
+    return out
+
+
 def _dedupe(rows, distance=DEDUPE_DISTANCE):
     """Drop fits within ``distance`` of a better-centred fit of the same channel."""
     order = sorted(
@@ -407,7 +531,7 @@ def process_survey(
         report(0.2 + 0.8 * k / len(channels), f"gridding {channel}")
         g = grid(east[ok], north[ok], clean[ok], spacing=spacing, crs=survey.crs, channel=channel)
         grids[channel] = g
-        found = pick(g, kind=kind, noise=noise, n_sigma=n_sigma)
+        found = pick(g, kind=kind, noise=noise, n_sigma=n_sigma, **_pick_options(kind))
         found["group_id"] = _groups(found.easting.to_numpy(), found.northing.to_numpy(), fit_radius)
         found.insert(0, "channel", channel)
         found.insert(0, "kind", kind)
@@ -429,7 +553,7 @@ def process_survey(
             max_dipoles=max_dipoles,
             fit_kwargs=fit_kwargs,
         )
-        rows = _refine(kind, east, north, height, clean, rows, fit_radius, fit_kwargs)
+        rows = _refine_groups(kind, east, north, height, clean, rows, fit_radius, noise, fit_kwargs)
         for _ in range(residual_rounds):
             # anomalies the fits leave unexplained: unresolved neighbours, missed picks
             model = np.zeros(east.shape)
@@ -437,7 +561,7 @@ def process_survey(
                 model[ok] += fit.predict(east[ok], north[ok], float(height))
             residual = np.where(ok, clean - model, np.nan)
             rg = grid(east[ok], north[ok], residual[ok], spacing=spacing, channel=channel)
-            more = pick(rg, kind=kind, noise=noise, n_sigma=n_sigma)
+            more = pick(rg, kind=kind, noise=noise, n_sigma=n_sigma, **_pick_options(kind))
             if more.empty:
                 break
             more["anomaly_id"] += int(found.anomaly_id.max()) + 1 if len(found) else 0
@@ -455,7 +579,9 @@ def process_survey(
             )
             if not extra:
                 break
-            rows = _refine(kind, east, north, height, clean, rows + extra, fit_radius, fit_kwargs)
+            rows = _refine_groups(
+                kind, east, north, height, clean, rows + extra, fit_radius, noise, fit_kwargs
+            )
         rows = _dedupe([row for row in rows if _acceptable(row[1])])
         for meta, fit, n_dipoles in rows:
             fit_rows.append(({"kind": kind, "channel": channel, **meta}, fit, n_dipoles))
