@@ -163,7 +163,7 @@ def test_em31_positions_against_vendor(em31):
 
 def test_em31_positions_against_nearest_fix_peer(em31):
     """Acceptance: median <= 0.25 m and p99 <= 1 m against a peer (nearest-fix) parser."""
-    pynmea2 = pytest.importorskip("pynmea2")
+    import pynmea2
     lines = (EM31 / "041118A.R31").read_text(encoding="latin-1").splitlines()
     fixes, readings, current = [], [], None
     for line in lines:
@@ -450,7 +450,7 @@ def test_geosoft_text_in_coordinate_names_line(tmp_path):
 
 
 def test_nmea_log_with_rmc_quality0_bad_checksum_and_midnight(tmp_path):
-    pynmea2 = pytest.importorskip("pynmea2")
+    import pynmea2
     good = [
         rmc("235958.00", "311223"),
         gga("235958.00", "4530.00000"),
@@ -508,7 +508,7 @@ def test_nmea_without_date_gives_seconds_of_day(tmp_path):
 
 @pytest.fixture
 def points_frame():
-    gpd = pytest.importorskip("geopandas")
+    import geopandas as gpd
     import shapely
 
     lon = np.array([-87.0, -86.9999, -86.9998])
@@ -553,7 +553,7 @@ def test_geopackage_utm_layer_and_shapefile(tmp_path, points_frame):
 
 
 def test_vector_non_point_layer(tmp_path):
-    gpd = pytest.importorskip("geopandas")
+    import geopandas as gpd
     import shapely
 
     lines = gpd.GeoDataFrame(
