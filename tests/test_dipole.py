@@ -97,6 +97,7 @@ def random_sensors(rng, n=300):
 @pytest.mark.parametrize("inc,dec", [(90.0, 0.0), (65.0, -4.0), (30.0, 20.0), (-45.0, 170.0)])
 def test_mag_anomaly_matches_harmonica(inc, dec):
     import harmonica as hm
+
     rng = np.random.default_rng(11)
     east, north, up = random_sensors(rng)
     for _ in range(3):

@@ -189,6 +189,7 @@ def test_bad_estimator_input():
 
 def test_real_em31_track():
     from processing import readers
+
     survey = readers.read_survey(EM31)
     east = survey.fixes["easting"].to_numpy()
     north = survey.fixes["northing"].to_numpy()

@@ -164,6 +164,7 @@ def test_em31_positions_against_vendor(em31):
 def test_em31_positions_against_nearest_fix_peer(em31):
     """Acceptance: median <= 0.25 m and p99 <= 1 m against a peer (nearest-fix) parser."""
     import pynmea2
+
     lines = (EM31 / "041118A.R31").read_text(encoding="latin-1").splitlines()
     fixes, readings, current = [], [], None
     for line in lines:
@@ -451,6 +452,7 @@ def test_geosoft_text_in_coordinate_names_line(tmp_path):
 
 def test_nmea_log_with_rmc_quality0_bad_checksum_and_midnight(tmp_path):
     import pynmea2
+
     good = [
         rmc("235958.00", "311223"),
         gga("235958.00", "4530.00000"),
