@@ -51,6 +51,10 @@ SPEED_WINDOW = 9
 MIN_MOVING = 0.2
 #: Floor on the noise estimate (m): quantised or frozen receivers give zero second differences.
 SIGMA_FLOOR = 5e-4
+#: Steps (and second differences) the noise, step and azimuth estimates look at, at most:
+#: beyond this a regular subsample, whose medians match the full record's to a fraction
+#: of a percent, saves the time on million-fix surveys.
+ESTIMATE_SAMPLES = 50_000
 #: Probability mass a chain's first step gives to the states other than forward and stopped.
 _START_OTHER = 0.1
 
@@ -196,6 +200,8 @@ def estimate_sigma(easting, northing, starts, stops):
     i = np.flatnonzero(inner)
     if i.size == 0:
         return SIGMA_FLOOR
+    # a median of ESTIMATE_SAMPLES second differences is as good as one of millions
+    i = i[:: max(1, i.size // ESTIMATE_SAMPLES)]
     dde = easting[i + 1] - 2 * easting[i] + easting[i - 1]
     ddn = northing[i + 1] - 2 * northing[i] + northing[i - 1]
     sigma = float(np.median(np.hypot(dde, ddn))) / math.sqrt(12 * math.log(2))
@@ -544,7 +550,8 @@ class CartMotionHMM:
         idx = np.flatnonzero(in_step)
         observed[idx, 0] = east[idx + 1] - east[idx]
         observed[idx, 1] = north[idx + 1] - north[idx]
-        self._estimate_geometry(p, observed[idx])
+        # step, azimuth and speed statistics from a regular subsample of long records
+        self._estimate_geometry(p, observed[idx[:: max(1, idx.size // ESTIMATE_SAMPLES)]])
         self._build(p)
         self._decode(observed, step_starts, step_stops, starts, stops, valid)
         return self
