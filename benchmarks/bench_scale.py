@@ -13,7 +13,6 @@ Run: ``.venv/bin/python benchmarks/bench_scale.py [--sizes 100000,300000,1000000
 """
 
 import argparse
-import resource
 import subprocess
 import sys
 import tempfile
@@ -70,16 +69,19 @@ def make_survey(n_fixes, path):
 
 
 def timed(args):
-    """Wall time (s) and max RSS (MB) of one child process."""
-    before = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss
+    """Wall time (s) and peak memory (max RSS, MB) of one child process, its own."""
+    import os
+
     t0 = time.perf_counter()
-    run = subprocess.run(args, capture_output=True, text=True)
+    child = subprocess.Popen(args, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    _, status, usage = os.wait4(child.pid, 0)  # this child's own resource usage
     wall = time.perf_counter() - t0
-    if run.returncode != 0:
-        sys.exit(f"failed: {' '.join(map(str, args))}\n{run.stderr}")
-    peak = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss
-    # ru_maxrss of children is the largest so far: report it when it grew
-    return wall, max(peak, before) / 1024
+    err = child.stderr.read()
+    child.stderr.close()
+    child.returncode = os.waitstatus_to_exitcode(status)
+    if child.returncode != 0:
+        sys.exit(f"failed: {' '.join(map(str, args))}\n{err}")
+    return wall, usage.ru_maxrss / 1024
 
 
 def main():
@@ -90,7 +92,7 @@ def main():
     cartgps = [py, "-m", "processing.cli"]
     print(
         f"{'fixes':>9} {'bare I/O':>9} {'correct':>9} {'ratio':>6} {'process':>9} {'ratio':>6}"
-        f" {'RSS correct':>12} {'RSS process':>12}"
+        f" {'RSS bare':>9} {'RSS correct':>12} {'RSS process':>12}"
     )
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
@@ -115,7 +117,7 @@ def main():
         for size in (int(s) for s in args.sizes.split(",")):
             src = tmp / f"survey_{size}.csv"
             n = make_survey(size, src)
-            bare, _ = timed([py, "-c", BARE, src, tmp / f"bare_{size}.gpkg"])
+            bare, rss_bare = timed([py, "-c", BARE, src, tmp / f"bare_{size}.gpkg"])
             t_corr, rss_corr = timed(
                 [
                     *cartgps,
@@ -144,7 +146,7 @@ def main():
             )
             print(
                 f"{n:9,d} {bare:8.2f}s {t_corr:8.2f}s {t_corr / bare:5.2f}x {t_proc:8.2f}s "
-                f"{t_proc / bare:5.2f}x {rss_corr:10.0f}MB {rss_proc:10.0f}MB",
+                f"{t_proc / bare:5.2f}x {rss_bare:7.0f}MB {rss_corr:10.0f}MB {rss_proc:10.0f}MB",
                 flush=True,
             )
 
