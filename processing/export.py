@@ -466,6 +466,26 @@ def _rescaled_grid_qml(vmin, vmax):
     )
 
 
+def _raster_profile(grid):
+    """A grid as float32 with masked cells at NODATA, and the rasterio profile of it."""
+    import rasterio
+
+    from .gridding import NODATA
+
+    values = np.where(np.isfinite(grid.values), grid.values, NODATA).astype(np.float32)
+    crs = None if grid.crs is None else rasterio.crs.CRS.from_wkt(_wkt(grid.crs))
+    profile = dict(
+        width=values.shape[1],
+        height=values.shape[0],
+        count=1,
+        dtype="float32",
+        crs=crs,
+        transform=grid.transform,
+        nodata=NODATA,
+    )
+    return values, profile
+
+
 def _write_grid(path, grid):
     """Append one float32 gridded-coverage table, then record its nodata value."""
     import sqlite3
@@ -475,19 +495,12 @@ def _write_grid(path, grid):
     from .gridding import NODATA
 
     table = grid_table_name(grid.channel)
-    values = np.where(np.isfinite(grid.values), grid.values, NODATA).astype(np.float32)
-    crs = None if grid.crs is None else rasterio.crs.CRS.from_wkt(_wkt(grid.crs))
+    values, profile = _raster_profile(grid)
     with rasterio.open(
         path,
         "w",
         driver="GPKG",
-        width=values.shape[1],
-        height=values.shape[0],
-        count=1,
-        dtype="float32",
-        crs=crs,
-        transform=grid.transform,
-        nodata=NODATA,
+        **profile,
         RASTER_TABLE=table,
         RASTER_IDENTIFIER=table,
         RASTER_DESCRIPTION=f"{grid.channel}: {json.dumps(grid.parameters, default=str)}",
@@ -509,21 +522,12 @@ def _write_cog(path, grid):
     """A Cloud-Optimised GeoTIFF of the grid with a same-name QML beside it."""
     import rasterio
 
-    from .gridding import NODATA
-
-    values = np.where(np.isfinite(grid.values), grid.values, NODATA).astype(np.float32)
-    crs = None if grid.crs is None else rasterio.crs.CRS.from_wkt(_wkt(grid.crs))
+    values, profile = _raster_profile(grid)
     with rasterio.open(
         path,
         "w",
         driver="COG",
-        width=values.shape[1],
-        height=values.shape[0],
-        count=1,
-        dtype="float32",
-        crs=crs,
-        transform=grid.transform,
-        nodata=NODATA,
+        **profile,
         COMPRESS="DEFLATE",
     ) as dst:
         dst.write(values, 1)
