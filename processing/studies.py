@@ -169,17 +169,23 @@ class FilterTask:
         return np.random.SeedSequence(self.seed, spawn_key=self.spawn_key)
 
 
-def _check_grid(realizations, seed, paths, variances, correlations, orders, windows):
+def _check_realizations(realizations, minimum=1):
+    """A whole number of realizations, at least ``minimum``."""
     if isinstance(realizations, bool) or not isinstance(realizations, (int, np.integer)):
         raise SurveyError(
-            f"realizations must be a whole number >= 2, got {realizations!r}",
+            f"realizations must be a whole number >= {minimum}, got {realizations!r}",
             fix="pass e.g. realizations=100",
         )
-    if realizations < 2:
+    if realizations < minimum:
+        why = " (a standard error needs two)" if minimum == 2 else ""
         raise SurveyError(
-            f"realizations must be >= 2 (a standard error needs two), got {realizations}",
+            f"realizations must be >= {minimum}{why}, got {realizations}",
             fix="pass e.g. realizations=100",
         )
+
+
+def _check_grid(realizations, seed, paths, variances, correlations, orders, windows):
+    _check_realizations(realizations, minimum=2)
     if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
         raise SurveyError(f"seed must be a whole number >= 0, got {seed!r}", fix="pass seed=0")
     for name in paths:
@@ -836,15 +842,7 @@ def motion_study(
     >>> sorted(study.summary["method"])
     ['hmm', 'lpf', 'smoother']
     """
-    if isinstance(realizations, bool) or not isinstance(realizations, (int, np.integer)):
-        raise SurveyError(
-            f"realizations must be a whole number >= 1, got {realizations!r}",
-            fix="pass e.g. realizations=100",
-        )
-    if realizations < 1:
-        raise SurveyError(
-            f"realizations must be >= 1, got {realizations}", fix="pass e.g. realizations=100"
-        )
+    _check_realizations(realizations)
     from .correction import METHODS
 
     unknown = [m for m in methods if m not in METHODS]
@@ -1099,15 +1097,7 @@ def dipole_sensitivity(
     >>> sorted(s.table["parameter"])
     ['azimuth', 'depth', 'inclination', 'm1', 'm2']
     """
-    if (
-        isinstance(realizations, bool)
-        or not isinstance(realizations, (int, np.integer))
-        or (realizations < 1)
-    ):
-        raise SurveyError(
-            f"realizations must be a whole number >= 1, got {realizations!r}",
-            fix="pass e.g. realizations=100",
-        )
+    _check_realizations(realizations)
     sims = simulations or {"emi": [1, 2, 3, 4, 5, 6], "mag": [1, 2, 3, 4]}
     tasks = [
         SensitivityTask(model, int(sim), float(v), int(realizations), int(seed), int(n_starts))
