@@ -70,7 +70,7 @@ class Correction:
         return len(self.easting)
 
 
-def _resolve(method, survey):
+def _resolve(method, survey, antenna_height=None):
     if method not in METHODS:
         raise SurveyError(
             f"unknown correction method {method!r}",
@@ -78,8 +78,9 @@ def _resolve(method, survey):
             fix=f"choose one of {', '.join(METHODS)}",
         )
     if method == "auto":
-        # The best method the data allows: with attitude, undo the lever arm first.
-        return "imu" if survey.has_attitude else "smoother"
+        # The best method the data allows: with attitude and the mast height, undo the lever
+        # arm first; attitude without the mast height cannot place the ground point.
+        return "imu" if survey.has_attitude and antenna_height is not None else "smoother"
     if method == "imu" and not survey.has_attitude:
         raise SurveyError(
             "method 'imu' needs attitude columns (roll, pitch, heading in degrees)",
@@ -185,7 +186,8 @@ def correct(
           motion-guided smoother on what it leaves; the motion model then no
           longer mistakes tilt for detours;
         * ``auto`` (default): the best method the data allows: ``imu`` when the
-          survey has roll, pitch and heading, else ``smoother``.
+          survey has roll, pitch and heading and ``antenna_height`` is given, else
+          ``smoother``.
     order : int, optional
         Filter order (number of samples besides the current one).
     window : {"rectangular", "triangular", "hamming"}
@@ -217,7 +219,7 @@ def correct(
     >>> c.method, c.easting.round(3).tolist()
     ('lpf', [0.0, 0.06, 0.11, 0.16, 0.2])
     """
-    resolved = _resolve(method, survey)
+    resolved = _resolve(method, survey, antenna_height)
     params = {"method": resolved, "requested_method": method}
     if resolved == "raw":
         east, north = survey.easting.copy(), survey.northing.copy()

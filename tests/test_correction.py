@@ -154,3 +154,14 @@ def test_hmm_method_uses_the_reports_orders():
     c = correct(sim.to_survey(), "hmm")
     assert c.parameters["orders"]["forward"] == 6 and c.parameters["orders"]["turn"] == 2
     assert len(c.motion_state) == len(sim.data)
+
+
+def test_auto_with_attitude_but_no_mast_height_falls_back_to_the_smoother():
+    """`cartgps process` gives no --antenna-height: attitude columns must not make it fail."""
+    from processing.simulate import realistic_survey
+
+    survey = realistic_survey(sigma2=1e-5, seed=1, attitude=True).to_survey()
+    assert survey.has_attitude
+    c = correct(survey)
+    assert c.method == "smoother"
+    assert correct(survey, antenna_height=1.0).method == "imu"
