@@ -41,18 +41,13 @@ REPORT_PARAMETERS = (
 
 
 def process(survey, *, antenna_height=None, progress=None, **params):
-    """:func:`processing.pipeline.process_survey` with the antenna height passed on.
-
-    The ``imu`` correction (what ``method="auto"`` picks for a survey with
-    attitude) needs the antenna height. A ``process_survey`` that takes
-    ``antenna_height`` gets it directly; one that does not yet gets it through
-    its call of :func:`processing.correct` (temporarily bound, restored after).
+    """:func:`processing.pipeline.process_survey`, as the report notebook calls it.
 
     Parameters
     ----------
     survey : processing.Survey
     antenna_height : float, optional
-        GPS antenna height above the ground point (m).
+        GPS antenna height above the ground point (m), for the tilt correction.
     progress : callable, optional
         ``progress(fraction, message)``.
     **params
@@ -62,20 +57,9 @@ def process(survey, *, antenna_height=None, progress=None, **params):
     -------
     processing.pipeline.ProcessResult
     """
-    import functools
-    import inspect
-
-    from . import correction as correction_module
     from .pipeline import process_survey
 
-    if "antenna_height" in inspect.signature(process_survey).parameters:
-        return process_survey(survey, antenna_height=antenna_height, progress=progress, **params)
-    original = correction_module.correct
-    correction_module.correct = functools.partial(original, antenna_height=antenna_height)
-    try:
-        return process_survey(survey, progress=progress, **params)
-    finally:
-        correction_module.correct = original
+    return process_survey(survey, antenna_height=antenna_height, progress=progress, **params)
 
 
 def report_parameters(notebook=REPORT_NOTEBOOK):
