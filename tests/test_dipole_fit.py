@@ -7,6 +7,7 @@ Fig. 8 example, and model selection between one and several dipoles.
 
 import numpy as np
 import pytest
+from dipole_common import EMI_HEIGHT, FIELD, MAG_HEIGHT, TABLE_1, report_grid, unit_axis
 from scipy.interpolate import griddata
 
 from processing import dipole_fit
@@ -23,34 +24,6 @@ from processing.dipole_fit import (
     remove_background,
 )
 from processing.errors import ColumnError, SurveyError, ValueRangeError
-
-#: The report's Table 1 (EMI: all six; magnetics: 1 to 4 use θ, φ and d only).
-TABLE_1 = [
-    dict(m1=10.0, m2=20.0, inclination=90.0, azimuth=90.0, depth=0.75),
-    dict(m1=10.0, m2=50.0, inclination=0.0, azimuth=0.0, depth=0.75),
-    dict(m1=10.0, m2=50.0, inclination=0.0, azimuth=90.0, depth=0.75),
-    dict(m1=10.0, m2=50.0, inclination=90.0, azimuth=0.0, depth=0.75),
-    dict(m1=10.0, m2=50.0, inclination=90.0, azimuth=90.0, depth=0.75),
-    dict(m1=10.0, m2=100.0, inclination=90.0, azimuth=90.0, depth=0.75),
-]
-#: EM61 bottom coil height above ground (m); depths are below the ground.
-EMI_HEIGHT = 0.4
-MAG_HEIGHT = 0.3
-FIELD = dict(field_inclination=65.0, field_declination=-4.0)
-
-
-def report_grid(half_east=1.5, north=(-2.5, 2.5)):
-    """The report's sampling: 0.05 m down-track (northing), 0.5 m between passes."""
-    grid_easting = np.arange(-half_east, half_east + 1e-9, 0.5)
-    grid_northing = np.arange(north[0], north[1] + 1e-9, 0.05)
-    east, north_ = np.meshgrid(grid_easting, grid_northing)
-    return grid_easting, grid_northing, east, north_
-
-
-def unit_axis(inclination, azimuth):
-    t, p = np.radians(inclination), np.radians(azimuth)
-    return np.array([np.sin(t) * np.cos(p), np.sin(t) * np.sin(p), np.cos(t)])
-
 
 # ---------------------------------------------------------------------------------
 # Fits
