@@ -244,7 +244,8 @@ else:
         return p * scale if x > _EXP_FLOOR else 0.0
 
 
-@njit(cache=True)
+# fastmath lets the loop over classes vectorise; every operand is finite here (no -inf)
+@njit(cache=True, fastmath=True)
 def _class_log_emissions(t, log_emission, observed, mean, inv2var, lognorm, row):
     """Log-emissions of step t per emission class (a table row, or the Gaussians)."""
     if log_emission.shape[0] > 0:
