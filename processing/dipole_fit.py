@@ -440,6 +440,19 @@ def _solve_normal(design, rhs):
     return np.linalg.lstsq(gram, rhs, rcond=None)[0]
 
 
+def _field_setup(kind, field_inclination, field_declination):
+    """Main-field unit vector and angles of a magnetic fit; (None, (None, None)) for EMI."""
+    if kind != "mag":
+        return None, (None, None)
+    if field_inclination is None or field_declination is None:
+        raise ValueRangeError(
+            "a magnetic fit needs the Earth's field direction",
+            fix="pass field_inclination and field_declination in degrees",
+        )
+    direction = _field_direction(field_inclination, field_declination)
+    return direction, (float(field_inclination), float(field_declination))
+
+
 def _default_bounds(kind, flat, bounds):
     """Per-parameter (low, high) of one dipole, defaults overridden by ``bounds``."""
     easting, northing = flat[0], flat[1]
@@ -1204,16 +1217,7 @@ def fit_multi(
     max_dipoles = int(_number("max_dipoles", max_dipoles, low=1, high=5))
     min_improvement = _number("min_improvement", min_improvement, low=0.0)
     n_starts = int(_number("n_starts", n_starts, low=0, high=10_000))
-    if kind == "mag":
-        if field_inclination is None or field_declination is None:
-            raise ValueRangeError(
-                "a magnetic fit needs the Earth's field direction",
-                fix="pass field_inclination and field_declination in degrees",
-            )
-        direction = _field_direction(field_inclination, field_declination)
-        field_angles = (float(field_inclination), float(field_declination))
-    else:
-        direction, field_angles = None, (None, None)
+    direction, field_angles = _field_setup(kind, field_inclination, field_declination)
     size = len(_NAMES[kind])
     flat, data, weights = _fit_data(easting, northing, upward, data, noise, size)
     rng = np.random.default_rng(seed)
@@ -1409,16 +1413,7 @@ def fit_seeded(
             "seeds must be at least one finite (easting, northing) pair",
             fix="pass the picked anomaly positions, shape (k, 2), in metres",
         )
-    if kind == "mag":
-        if field_inclination is None or field_declination is None:
-            raise ValueRangeError(
-                "a magnetic fit needs the Earth's field direction",
-                fix="pass field_inclination and field_declination in degrees",
-            )
-        direction = _field_direction(field_inclination, field_declination)
-        field_angles = (float(field_inclination), float(field_declination))
-    else:
-        direction, field_angles = None, (None, None)
+    direction, field_angles = _field_setup(kind, field_inclination, field_declination)
     size = len(_NAMES[kind])
     flat, data, weights = _fit_data(easting, northing, upward, data, noise, size)
     rng = np.random.default_rng(seed)
@@ -1569,16 +1564,7 @@ def refine_joint(
         raise ValueRangeError(
             f"refine_joint needs at least one {kind} DipoleFit", fix="pass the fits to refine"
         )
-    if kind == "mag":
-        if field_inclination is None or field_declination is None:
-            raise ValueRangeError(
-                "a magnetic fit needs the Earth's field direction",
-                fix="pass field_inclination and field_declination in degrees",
-            )
-        direction = _field_direction(field_inclination, field_declination)
-        field_angles = (float(field_inclination), float(field_declination))
-    else:
-        direction, field_angles = None, (None, None)
+    direction, field_angles = _field_setup(kind, field_inclination, field_declination)
     names = _NAMES[kind]
     size = len(names)
     flat, data, weights = _fit_data(easting, northing, upward, data, noise, size * len(fits))
