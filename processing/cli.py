@@ -98,6 +98,18 @@ def _job_options(p):
     )
 
 
+def _column_options(p):
+    """--easting-col and friends: name the input column of each role."""
+    for role in ROLES:
+        p.add_argument(
+            f"--{role}-col",
+            dest=f"{role}_col",
+            default=None,
+            metavar="C",
+            help=f"input column holding {role}",
+        )
+
+
 def _nonnegative_float(text):
     value = float(text)
     if not value >= 0:
@@ -361,14 +373,7 @@ def build_parser():
         "--crs", default=None, help="CRS of the output (and of projected input), e.g. EPSG:32616"
     )
     _tilt_options(p)
-    for role in ROLES:
-        p.add_argument(
-            f"--{role}-col",
-            dest=f"{role}_col",
-            default=None,
-            metavar="C",
-            help=f"input column holding {role}",
-        )
+    _column_options(p)
     p.add_argument("--out", required=True, help="output GeoPackage (.gpkg)")
     p.add_argument("--overwrite", action="store_true", help="replace an existing output")
     p.set_defaults(func=_cmd_correct)
@@ -392,14 +397,7 @@ def build_parser():
         "default: Dask's local scheduler on this machine's cores",
     )
     _tilt_options(p)
-    for role in ROLES:
-        p.add_argument(
-            f"--{role}-col",
-            dest=f"{role}_col",
-            default=None,
-            metavar="C",
-            help=f"input column holding {role}",
-        )
+    _column_options(p)
     p.add_argument(
         "--out",
         required=True,
