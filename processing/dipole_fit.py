@@ -623,6 +623,25 @@ def _screen(problem, start, dipole, lower, upper, keep=3):
     return [candidate for _, _, candidate in candidates[:keep]]
 
 
+def _search_starts(kind, flat, data, weights, centre, lower, upper, direction, fixed=()):
+    """Starts from the position grid search of :mod:`processing.dipole_search`."""
+    from .dipole_search import candidates
+
+    located = 0 in fixed
+    starts = candidates(
+        kind,
+        *flat,
+        data,
+        centre,
+        direction=direction,
+        weights=weights,
+        radius=0.0 if located else 0.5,
+        depth_bounds=(lower[2], upper[2]),
+        keep=1 if located else 2,
+    )
+    return [np.clip(s, lower, upper) for s in starts]
+
+
 def _strike_guess(flat, values, index):
     """Azimuth (radians) of the principal axis of the half-maximum region."""
     strength = values
@@ -895,6 +914,9 @@ def _fit(
         for index, value in fixed.items():
             s[index] = value
     starts[:1] = _screen(problem, starts[0], 0, lower, upper)
+    index = _peak(kind, flat, data)
+    centre = (fixed[0], fixed[1]) if fixed else (flat[0][index], flat[1][index])
+    starts[:0] = _search_starts(kind, flat, data, weights, centre, lower, upper, direction, fixed)
     result, count = _multistart(problem, starts, lower, upper)
     fits, _ = _summarise(problem, result, count, noise is not None, field_angles)
     return fits[0]
@@ -1319,6 +1341,44 @@ def _screen_around(problem, full, dipole, lower, upper, offsets):
     return [candidate for _, _, candidate in candidates]
 
 
+def _search_around(problem, full, dipole, lower, upper):
+    """``full`` with one dipole replaced by the best grid-search start near it.
+
+    The others are held: the search sees the data minus their model. Keeps
+    ``full`` when no candidate lowers the projected cost.
+    """
+    size = problem.size
+    base = dipole * size
+    full = problem.with_geometry(np.clip(full, lower, upper)[problem.geometry])[0]
+    others = full.copy()
+    amplitudes = [base + j for j in _AMPLITUDES[problem.kind]]
+    others[amplitudes] = 0.0  # this dipole off: the model of the others
+    model, _ = problem.evaluate(others)
+    # the data near it: a joint problem may span many anomalies
+    near = np.hypot(problem.flat[0] - full[base], problem.flat[1] - full[base + 1]) <= 1.2
+    if near.sum() < 3 * size:
+        return full
+    candidates = _search_starts(
+        problem.kind,
+        tuple(f[near] for f in problem.flat),
+        (problem.data - model)[near],
+        None if problem.weights is None else problem.weights[near],
+        (full[base], full[base + 1]),
+        lower[base : base + size],
+        upper[base : base + size],
+        problem.direction,
+    )
+    best, best_cost = full, problem.projected_cost(problem.to_projected(np.clip(full, lower, upper)))
+    for candidate in candidates:
+        trial = full.copy()
+        trial[base : base + size] = candidate
+        trial = np.clip(trial, lower, upper)
+        cost = problem.projected_cost(problem.to_projected(trial))
+        if np.isfinite(cost) and cost < best_cost:
+            best, best_cost = trial, cost
+    return best
+
+
 def _seeded_start(kind, flat, data, seeds, lower1, upper1):
     """One dipole per seed (easting, northing): depth and strike from the nearest datum."""
     size = len(_NAMES[kind])
@@ -1429,7 +1489,7 @@ def fit_seeded(
         full = np.clip(full, lower, upper)
         for _ in range(2 if count > 1 else 1):
             for k in range(count):
-                full = _screen_around(problem, full, k, lower, upper, offsets)[0]
+                full = _search_around(problem, full, k, lower, upper)
         starts = [full]
         for _ in range(n_starts):
             jitter = full.copy()

@@ -1,0 +1,307 @@
+"""Dipole positions by grid search with the linear parameters solved exactly: fit starts.
+
+Both dipole models are linear in all but the target position: the magnetic
+anomaly in the moment's three components, the EMI response in the six entries of
+a general polarisability tensor. So at any trial position the best linear part
+is one small least-squares solve, and a grid over positions alone (three
+unknowns) finds the global basin cheaply; the local fits of
+:mod:`processing.dipole_fit` then start there.
+
+An EM61-style response is ``h(r)ᵀ M h(r)`` (see :func:`processing.dipole.emi_response`).
+For a fixed target position it is *linear* in the six independent entries of the
+symmetric tensor ``M``, so the best tensor at any trial position is one 6 × 6
+least-squares solve. Searching positions only (three unknowns) on a grid, then
+reducing the best tensor to the report's axisymmetric form ``m1·I + (m2 − m1)·a aᵀ``
+by its eigenvectors, lands the nonlinear fit in the global basin: searching the
+axis angles directly does not, because where ``m2 ≈ m1`` the cost is flat in the
+angles and a local solver stalls on a sphere-like or plate-like false minimum
+(the standard remedy in UXO EMI inversion, e.g. Pasion & Oldenburg's tensor fits).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from scipy.optimize import least_squares
+
+__all__ = [
+    "SEARCH_DEPTHS",
+    "axisymmetric",
+    "best_tensor",
+    "candidates",
+    "mag_design",
+    "tensor_design",
+]
+
+#: Trial depths (m) of the grid search: steps of about 20 %, the cost rising steeply
+#: with a wrong depth.
+SEARCH_DEPTHS = tuple(float(d) for d in np.geomspace(0.05, 3.0, 24))
+
+
+def tensor_design(easting, northing, upward, target):
+    """Design matrices of the six tensor entries at many trial positions.
+
+    Parameters
+    ----------
+    easting, northing, upward : ndarray
+        Sensor positions (m), shape (n,).
+    target : ndarray
+        Trial positions (easting, northing, depth) in metres, shape (m, 3).
+
+    Returns
+    -------
+    ndarray
+        Shape (m, n, 6): the response per unit ``Mxx, Myy, Mzz, Mxy, Mxz, Myz``.
+
+    Examples
+    --------
+    A unit isotropic tensor (``Mxx = Myy = Mzz = 1``) gives |h|², i.e. m1 = m2 = 1:
+
+    >>> from processing.dipole import emi_response
+    >>> a = tensor_design(np.array([0.3]), np.array([0.1]), np.array([0.4]),
+    ...                   np.array([[0.0, 0.0, 0.5]]))
+    >>> bool(np.isclose(a[0, 0, :3].sum(), emi_response(0.3, 0.1, 0.4, target_easting=0.0,
+    ...      target_northing=0.0, depth=0.5, m1=1, m2=1, inclination=0, azimuth=0)))
+    True
+    """
+    target = np.atleast_2d(np.asarray(target, float))
+    rx = easting[None, :] - target[:, 0:1]
+    ry = northing[None, :] - target[:, 1:2]
+    rz = upward[None, :] + target[:, 2:3]
+    r2 = rx * rx + ry * ry + rz * rz
+    inv3 = r2**-1.5
+    # h = (3 r (r·z) / r² − z) / r³
+    hx = 3.0 * rx * rz / r2 * inv3
+    hy = 3.0 * ry * rz / r2 * inv3
+    hz = (3.0 * rz * rz / r2 - 1.0) * inv3
+    return np.stack([hx * hx, hy * hy, hz * hz, 2 * hx * hy, 2 * hx * hz, 2 * hy * hz], axis=-1)
+
+
+def mag_design(easting, northing, upward, target, direction):
+    """Design matrices of the moment's (east, north, up) components at trial positions.
+
+    The total-field anomaly (nT) per unit moment (A·m²) of :func:`processing.dipole.mag_anomaly`:
+    ``μ0/4π · (3 (F·r̂) r̂ − F) / r³`` with ``F`` the main-field unit vector.
+
+    Parameters
+    ----------
+    easting, northing, upward : ndarray
+        Sensor positions (m), shape (n,).
+    target : ndarray
+        Trial positions (easting, northing, depth) in metres, shape (m, 3).
+    direction : ndarray
+        Main-field unit vector (east, north, up).
+
+    Returns
+    -------
+    ndarray
+        Shape (m, n, 3).
+
+    Examples
+    --------
+    >>> from processing.dipole import _field_direction, mag_anomaly
+    >>> a = mag_design(np.array([0.3]), np.array([0.1]), np.array([0.3]),
+    ...                np.array([[0.0, 0.0, 0.5]]), _field_direction(65.0, 2.0))
+    >>> bool(np.isclose(a[0, 0] @ [0.2, -0.1, 0.4], mag_anomaly(0.3, 0.1, 0.3,
+    ...      target_easting=0.0, target_northing=0.0, depth=0.5, moment=(0.2, -0.1, 0.4),
+    ...      field_inclination=65.0, field_declination=2.0)))
+    True
+    """
+    target = np.atleast_2d(np.asarray(target, float))
+    r = np.stack(
+        [
+            easting[None, :] - target[:, 0:1],
+            northing[None, :] - target[:, 1:2],
+            upward[None, :] + target[:, 2:3],
+        ],
+        axis=-1,
+    )
+    distance = np.sqrt(np.einsum("mnk,mnk->mn", r, r))
+    unit = r / distance[..., None]
+    along = np.einsum("mnk,k->mn", unit, direction)
+    # μ0/4π = 1e-7 T·m/A, in nT
+    scale = 1e-7 * 1e9 / distance**3
+    return scale[..., None] * (3.0 * along[..., None] * unit - direction[None, None, :])
+
+
+def _solve(design, data, weights):
+    """Best tensor entries and residual sum of squares at every trial position."""
+    if weights is not None:
+        design = design * weights[None, :, None]
+        data = data * weights
+    # columns fall off as 1/r⁶: scale them before the normal equations
+    norms = np.sqrt(np.einsum("mnk,mnk->mk", design, design))
+    norms[norms == 0] = 1.0
+    scaled = design / norms[:, None, :]
+    gram = np.einsum("mni,mnj->mij", scaled, scaled)
+    gram += 1e-10 * np.eye(design.shape[-1])[None]
+    rhs = np.einsum("mnk,n->mk", scaled, data)
+    coef = np.linalg.solve(gram, rhs[..., None])[..., 0]
+    rss = float(data @ data) - np.einsum("mk,mk->m", coef, rhs)
+    return coef / norms, np.maximum(rss, 0.0)
+
+
+def best_tensor(easting, northing, upward, data, target, weights=None):
+    """Best tensor (3 × 3, mV·m⁶) and residual sum of squares at one trial position.
+
+    Examples
+    --------
+    >>> from processing.dipole import emi_response
+    >>> e, n = np.meshgrid(np.linspace(-1, 1, 21), np.linspace(-1, 1, 41))
+    >>> e, n = e.ravel(), n.ravel(); up = np.full(e.size, 0.4)
+    >>> d = emi_response(e, n, up, target_easting=0.1, target_northing=0.0, depth=0.6,
+    ...                  m1=5.0, m2=30.0, inclination=90.0, azimuth=0.0)
+    >>> m, rss = best_tensor(e, n, up, d, (0.1, 0.0, 0.6))
+    >>> np.round(np.diag(m), 6).tolist(), bool(rss < 1e-9 * (d @ d))
+    ([30.0, 5.0, 5.0], True)
+    """
+    coef, rss = _solve(tensor_design(easting, northing, upward, [target]), data, weights)
+    return _matrix(coef[0]), float(rss[0])
+
+
+def _matrix(c):
+    xx, yy, zz, xy, xz, yz = c
+    return np.array([[xx, xy, xz], [xy, yy, yz], [xz, yz, zz]])
+
+
+def axisymmetric(tensor):
+    """The report's (m1, m2, inclination, azimuth) nearest a tensor: axial and plate-like.
+
+    The axis is the eigenvector whose eigenvalue stands apart: the largest for a
+    rod-like (axial, m2 > m1) reading, the smallest for a plate-like one; ``m1`` is
+    the mean of the other two. Negative eigenvalues (noise) are clipped at zero.
+
+    Returns
+    -------
+    list of (m1, m2, inclination, azimuth)
+        The axial reading first, then the plate-like one; angles in radians.
+
+    Examples
+    --------
+    >>> readings = axisymmetric(np.diag([4.0, 4.0, 20.0]))
+    >>> [round(float(x), 6) for x in readings[0]]
+    [4.0, 20.0, 0.0, 0.0]
+    """
+    values, vectors = np.linalg.eigh(0.5 * (tensor + tensor.T))
+    values = np.clip(values, 0.0, None)
+    out = []
+    for axis_index, others in ((2, (0, 1)), (0, (1, 2))):
+        a = vectors[:, axis_index]
+        if a[2] < 0:
+            a = -a
+        out.append(
+            (
+                float(np.mean(values[list(others)])),
+                float(values[axis_index]),
+                math.acos(float(np.clip(a[2], -1.0, 1.0))),
+                math.atan2(float(a[1]), float(a[0])),
+            )
+        )
+    return out
+
+
+def candidates(
+    kind,
+    easting,
+    northing,
+    upward,
+    data,
+    centre,
+    *,
+    direction=None,
+    weights=None,
+    radius=0.5,
+    step=0.1,
+    depth_bounds=(0.01, 10.0),
+    keep=2,
+):
+    """Dipole starts from a position grid search around ``centre``, then a local refinement.
+
+    Parameters
+    ----------
+    kind : {"emi", "mag"}
+    easting, northing, upward, data : ndarray
+        Sensor positions (m) and readings (mV or nT) of the window, shape (n,).
+    centre : (float, float)
+        Centre of the horizontal search (m), e.g. a pick.
+    direction : ndarray, optional
+        Main-field unit vector; required for ``kind="mag"``.
+    weights : ndarray, optional
+        1 / standard deviation per datum.
+    radius, step : float
+        Half-width and step (m) of the horizontal search grid.
+    depth_bounds : (float, float)
+        Depth range (m) searched.
+    keep : int
+        Number of distinct best positions refined and returned.
+
+    Returns
+    -------
+    list of ndarray
+        Parameter vectors, best position first. EMI: ``(easting, northing, depth,
+        m1, m2, inclination, azimuth)`` (angles in radians), the axial and the
+        plate-like reading of each position; magnetics: ``(easting, northing,
+        depth, moment_e, moment_n, moment_u)``.
+
+    Examples
+    --------
+    >>> from processing.dipole import emi_response
+    >>> e, n = np.meshgrid(np.linspace(-1, 1, 5), np.linspace(-1, 1, 41))
+    >>> e, n = e.ravel(), n.ravel(); up = np.full(e.size, 0.4)
+    >>> d = emi_response(e, n, up, target_easting=0.2, target_northing=-0.1, depth=0.7,
+    ...                  m1=4.0, m2=40.0, inclination=60.0, azimuth=20.0)
+    >>> best = candidates("emi", e, n, up, d, (0.0, 0.0))[0]
+    >>> np.round(best[:5], 3).tolist()
+    [0.2, -0.1, 0.7, 4.0, 40.0]
+    """
+
+    def design_of(target):
+        if kind == "emi":
+            return tensor_design(easting, northing, upward, target)
+        return mag_design(easting, northing, upward, target, direction)
+
+    offsets = np.arange(-radius, radius + 0.5 * step, step)
+    depths = np.array([d for d in SEARCH_DEPTHS if depth_bounds[0] <= d <= depth_bounds[1]])
+    if depths.size == 0:
+        depths = np.array([0.5 * sum(depth_bounds)])
+    ge, gn, gd = np.meshgrid(centre[0] + offsets, centre[1] + offsets, depths, indexing="ij")
+    trial = np.column_stack([ge.ravel(), gn.ravel(), gd.ravel()])
+    rss = np.empty(len(trial))
+    chunk = max(1, 2_000_000 // (6 * max(data.size, 1)))  # bound the memory (~100 MB)
+    for start in range(0, len(trial), chunk):
+        part = trial[start : start + chunk]
+        rss[start : start + chunk] = _solve(design_of(part), data, weights)[1]
+    order = np.argsort(rss)
+    chosen = []
+    for i in order:
+        if all(np.hypot(*(trial[i, :2] - trial[j, :2])) > 2.5 * step for j in chosen):
+            chosen.append(i)
+        if len(chosen) == keep:
+            break
+    low, high = math.log(depth_bounds[0]), math.log(depth_bounds[1])
+    w = np.ones(data.size) if weights is None else weights
+
+    def target_of(u):
+        return np.array([u[0], u[1], math.exp(min(max(u[2], low), high))])
+
+    def linear(target):
+        design = design_of(target[None])[0]
+        return design, np.linalg.lstsq(design * w[:, None], data * w, rcond=None)[0]
+
+    def residual(u):
+        design, coef = linear(target_of(u))
+        return (design @ coef - data) * w
+
+    out = []
+    for i in chosen:
+        u0 = np.array([trial[i, 0], trial[i, 1], math.log(trial[i, 2])])
+        u = least_squares(residual, u0, method="lm", x_scale=[0.1, 0.1, 0.2], max_nfev=60).x
+        target = target_of(u)
+        coef = linear(target)[1]
+        if kind == "mag":
+            out.append(np.concatenate([target, coef]))
+            continue
+        for m1, m2, theta, phi in axisymmetric(_matrix(coef)):
+            out.append(np.array([*target, max(m1, 1e-6), max(m2, 1e-6), theta, phi]))
+    return out
