@@ -97,7 +97,8 @@ def hits(result, truth, kind, horizontal=0.25, vertical=0.15):
     return np.array(out)
 
 
-def run(sim):
+def run(sim, **options):
+    """:func:`process_survey` of a simulated survey with both channels (``options`` passed on)."""
     return process_survey(
         sim.to_survey(),
         emi_channel="EM61",
@@ -106,6 +107,7 @@ def run(sim):
         mag_height=0.3,
         field_inclination=FIELD[0],
         field_declination=FIELD[1],
+        **options,
     )
 
 

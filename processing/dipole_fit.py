@@ -623,7 +623,9 @@ def _screen(problem, start, dipole, lower, upper, keep=3):
     return [candidate for _, _, candidate in candidates[:keep]]
 
 
-def _search_starts(kind, flat, data, weights, centre, lower, upper, direction, fixed=()):
+def _search_starts(
+    kind, flat, data, weights, centre, lower, upper, direction, fixed=(), radius=0.5, keep=2
+):
     """Starts from the position grid search of :mod:`processing.dipole_search`."""
     from .dipole_search import candidates
 
@@ -635,9 +637,9 @@ def _search_starts(kind, flat, data, weights, centre, lower, upper, direction, f
         centre,
         direction=direction,
         weights=weights,
-        radius=0.0 if located else 0.5,
+        radius=0.0 if located else radius,
         depth_bounds=(lower[2], upper[2]),
-        keep=1 if located else 2,
+        keep=1 if located else keep,
     )
     return [np.clip(s, lower, upper) for s in starts]
 
@@ -1367,8 +1369,11 @@ def _search_around(problem, full, dipole, lower, upper):
         lower[base : base + size],
         upper[base : base + size],
         problem.direction,
+        radius=0.5,  # a pick can sit 0.3 m or more off an inclined target
+        keep=2,
     )
-    best, best_cost = full, problem.projected_cost(problem.to_projected(np.clip(full, lower, upper)))
+    best = full
+    best_cost = problem.projected_cost(problem.to_projected(np.clip(full, lower, upper)))
     for candidate in candidates:
         trial = full.copy()
         trial[base : base + size] = candidate
@@ -1480,7 +1485,6 @@ def fit_seeded(
     lower1, upper1 = _default_bounds(kind, flat, bounds)
     n = data.size
     spread = float(np.std(data))
-    offsets = (-0.5, -0.25, 0.0, 0.25, 0.5) if kind == "mag" else (-0.2, 0.0, 0.2)
 
     def solve(full):
         count = full.size // size

@@ -34,9 +34,9 @@ __all__ = [
     "tensor_design",
 ]
 
-#: Trial depths (m) of the grid search: steps of about 20 %, the cost rising steeply
-#: with a wrong depth.
-SEARCH_DEPTHS = tuple(float(d) for d in np.geomspace(0.05, 3.0, 24))
+#: Trial depths (m) of the grid search: steps of about 30 % (the local refinement
+#: that follows settles the depth).
+SEARCH_DEPTHS = tuple(float(d) for d in np.geomspace(0.05, 3.0, 16))
 
 
 def tensor_design(easting, northing, upward, target):
@@ -296,7 +296,7 @@ def candidates(
     out = []
     for i in chosen:
         u0 = np.array([trial[i, 0], trial[i, 1], math.log(trial[i, 2])])
-        u = least_squares(residual, u0, method="lm", x_scale=[0.1, 0.1, 0.2], max_nfev=60).x
+        u = least_squares(residual, u0, method="lm", x_scale=[0.1, 0.1, 0.2], max_nfev=30).x
         target = target_of(u)
         coef = linear(target)[1]
         if kind == "mag":

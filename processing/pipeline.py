@@ -12,16 +12,23 @@ import numpy as np
 import pandas as pd
 
 from .errors import ColumnError, SurveyError
+from .gridding import Grid
+from .targets import background_level
 
 __all__ = [
     "DEDUPE_DISTANCE",
     "DEFAULT_SPACING",
     "FIT_RADIUS",
+    "GROUP_DISTANCE",
     "EMI_SEPARATION",
     "MIN_COHERENCE",
+    "MODEL_REACH",
     "MIN_SIGNAL",
     "PICK_N_SIGMA",
+    "POSITION_ERROR",
     "ProcessResult",
+    "SWEEPS",
+    "data_errors",
     "fits_table",
     "process_survey",
     "remove_level",
@@ -47,14 +54,21 @@ EMI_SEPARATION = 0.5
 #: Dipoles whose largest predicted signal in their window is below this many noise
 #: standard deviations are dropped (they fit wiggles, not targets).
 MIN_SIGNAL = 3.0
-#: Data error besides the instrument noise, as a fraction of the reading: position
-#: errors of a few centimetres misfit a strong, shallow anomaly by several per cent,
-#: far more than the noise. Used by the group refinement's weights; 0 (off) because
-#: 0.05 for EMI gained nothing on benchmarks/bench_targets.py.
-RELATIVE_ERROR = {"emi": 0.0, "mag": 0.0}
-#: Channels whose window fits are refined jointly in groups (magnetic window fits left
-#: unrefined scored 0.70 on benchmarks/bench_targets.py, group-refined 0.58).
-REFINE_KINDS = ("emi",)
+#: Position error (m, per axis) left after the correction: the corrected tracks of the
+#: simulator's carts are off by 1-3 cm, and over a strong shallow target that misfits
+#: the data far beyond the instrument noise. Residual peaks are picked in units of
+#: :func:`data_errors` so that such misfits are not taken for missed targets. (Fits
+#: weighted by it did worse on benchmarks/bench_targets.py: the error is smooth along
+#: track, not random, and the weights blind the fits to the peak that fixes the depth.)
+POSITION_ERROR = 0.02
+#: Sweeps of :func:`_fit_channel`: each group refitted with its neighbours' model removed.
+SWEEPS = 2
+#: Picks closer than this many fit radii are fitted jointly (a group); farther ones
+#: only through the sweeps, which keeps each joint fit small.
+GROUP_DISTANCE = 1.2
+#: Each dipole's model is evaluated this far (m) from it when removed from other
+#: groups' data: a 1 m deep EMI target still gives a quarter of its peak 1.5 m away.
+MODEL_REACH = 4.0
 
 
 @dataclass(eq=False)
@@ -116,6 +130,27 @@ def _groups(easting, northing, radius):
     return labels
 
 
+def _link(found, distance):
+    """Group ids of picks chained by gaps under ``distance`` (m)."""
+    return _groups(found.easting.to_numpy(), found.northing.to_numpy(), 0.5 * distance)
+
+
+def _join(found, more, distance):
+    """Group ids of new picks: their nearest old pick's if closer than ``distance``, else new.
+
+    Old groups are never merged: a residual pick between two groups would otherwise
+    chain them into one large joint fit.
+    """
+    pe, pn = found.easting.to_numpy(float), found.northing.to_numpy(float)
+    fresh = _link(more, distance) + (int(found.group_id.max()) + 1 if len(found) else 0)
+    out = fresh.copy()
+    for k, (e0, n0) in enumerate(zip(more.easting, more.northing, strict=True)):
+        gap = np.hypot(pe - e0, pn - n0)
+        if gap.size and gap.min() < distance:
+            out[k] = int(found.group_id.iloc[int(np.argmin(gap))])
+    return out
+
+
 def fits_table(rows):
     """Tidy one row per dipole from a list of (meta, DipoleFit, n_dipoles) tuples.
 
@@ -171,8 +206,6 @@ def remove_level(values, *, line=None, min_per_line=50):
     >>> float(np.median(remove_level(v)[:60]))
     0.0
     """
-    from .targets import background_level
-
     v = np.asarray(values, float)
     out = np.full(v.shape, np.nan)
     ok = np.isfinite(v)
@@ -188,71 +221,6 @@ def remove_level(values, *, line=None, min_per_line=50):
     return out
 
 
-def _fit_windows(
-    kind, east, north, height, clean, found, *, radius, max_dipoles, fit_kwargs, sweeps=1
-):
-    """One joint fit per pick: data within ``radius``, a dipole seeded at each pick there.
-
-    Each window keeps the dipoles whose nearest pick is its own (or that no pick
-    is near). Windows overlap anomalies of picks outside them, so the fits are
-    repeated (``sweeps``) with the current dipoles of the other windows
-    subtracted from the data first (backfitting). Returns (meta, DipoleFit,
-    n_dipoles) rows, one per target.
-    """
-    from .dipole_fit import fit_seeded
-
-    pe, pn = found.easting.to_numpy(float), found.northing.to_numpy(float)
-    ok = np.isfinite(east) & np.isfinite(north) & np.isfinite(clean)
-    owned = [[] for _ in range(len(found))]
-    for sweep in range(sweeps):
-        for i in range(len(found)):
-            distance = np.hypot(east - pe[i], north - pn[i])
-            near = np.flatnonzero(ok & (distance <= radius))
-            if near.size < 30:
-                owned[i] = []
-                continue
-            between = np.hypot(pe - pe[i], pn - pn[i])
-            inside = np.flatnonzero(between <= radius)
-            inside = inside[np.argsort(between[inside])][:max_dipoles]
-            data = clean[near].copy()
-            if sweep:
-                others = np.flatnonzero(between <= 3.0 * radius + 1.0)
-                for j in set(others.tolist()) - set(inside.tolist()):
-                    for _, fit, _ in owned[j]:
-                        data -= fit.predict(east[near], north[near], float(height))
-            multi = fit_seeded(
-                kind,
-                east[near],
-                north[near],
-                np.full(near.size, float(height)),
-                data,
-                np.column_stack([pe[inside], pn[inside]]),
-                max_extra=1 if len(inside) < max_dipoles else 0,
-                seed=i + 1000 * sweep,
-                **fit_kwargs,
-            )
-            kept = []
-            for fit in multi.dipoles:
-                p = fit.parameters
-                fe, fn = p["target_easting"], p["target_northing"]
-                to_picks = np.hypot(pe - fe, pn - fn)
-                owner = int(np.argmin(to_picks))
-                offset = float(to_picks[i])
-                if offset > radius or (owner != i and to_picks[owner] <= 0.5 * radius):
-                    continue  # outside, or another window centres on it
-                if not _acceptable(fit):
-                    continue  # unphysical: the data do not hold the target
-                meta = {
-                    "anomaly_id": int(found.anomaly_id.iloc[i]),
-                    "group_id": int(found.group_id.iloc[i]),
-                    "offset": offset,
-                    "reliable": bool(fit.coherence >= MIN_COHERENCE and fit.converged),
-                }
-                kept.append((meta, fit, multi.n_dipoles))
-            owned[i] = kept
-    return _dedupe([row for rows in owned for row in rows])
-
-
 def _acceptable(fit):
     """Whether a fit is physical: depth off its bounds, position and depth constrained."""
     p, sd = fit.parameters, fit.uncertainties
@@ -260,42 +228,6 @@ def _acceptable(fit):
     at_bound = not (low + 0.01 * low < p["depth"] < high - 0.01 * high)
     finite = all(np.isfinite(sd[k]) for k in ("target_easting", "target_northing", "depth"))
     return finite and not at_bound
-
-
-def _refine(kind, east, north, height, clean, rows, radius, fit_kwargs):
-    """Refine every window's dipoles jointly over the data near any of them."""
-    from .dipole_fit import refine_joint
-
-    if not rows:
-        return rows
-    ok = np.isfinite(east) & np.isfinite(north) & np.isfinite(clean)
-    near = np.zeros(east.shape, bool)
-    for _, fit, _ in rows:
-        p = fit.parameters
-        near |= np.hypot(east - p["target_easting"], north - p["target_northing"]) <= radius
-    near &= ok
-    if near.sum() <= 10 * len(rows):
-        return rows
-    joint = refine_joint(
-        kind,
-        east[near],
-        north[near],
-        np.full(near.sum(), float(height)),
-        clean[near],
-        [fit for _, fit, _ in rows],
-        **fit_kwargs,
-    )
-    out = []
-    for (meta, old, n_dipoles), fit in zip(rows, joint, strict=True):
-        moved = np.hypot(
-            fit.parameters["target_easting"] - old.parameters["target_easting"],
-            fit.parameters["target_northing"] - old.parameters["target_northing"],
-        )
-        if not _acceptable(fit) or moved > 0.5 * radius:
-            fit = old  # the joint fit lost it: keep the window's
-        meta = dict(meta, reliable=bool(fit.coherence >= MIN_COHERENCE and fit.converged))
-        out.append((meta, fit, n_dipoles))
-    return out
 
 
 def _window(east, north, ok, centres, radius):
@@ -306,21 +238,13 @@ def _window(east, north, ok, centres, radius):
     return np.flatnonzero(near & ok)
 
 
-def _model_at(fits, east, north, height):
-    total = np.zeros(east.shape)
-    for fit in fits:
-        total += fit.predict(east, north, np.full(east.shape, float(height)))
-    return total
-
-
 def _position(fit):
     return fit.parameters["target_easting"], fit.parameters["target_northing"]
 
 
-def _errors(data, noise, relative=0.0):
-    """Per-datum standard deviation: instrument noise and a relative (position) error."""
-    base = noise if np.isfinite(noise) and noise > 0 else max(1e-3 * np.abs(data).max(), 1e-12)
-    return np.sqrt(base**2 + (relative * np.abs(data)) ** 2)
+def _nearest(points, fit):
+    """Index of the point (rows of easting, northing) nearest a fit's position."""
+    return int(np.argmin(np.hypot(*(points - np.array(_position(fit))).T)))
 
 
 def _keep_strong(fits, east, north, height, noise):
@@ -336,93 +260,195 @@ def _keep_strong(fits, east, north, height, noise):
     return kept
 
 
-def _refine_cluster(kind, east, north, height, data, index, fits, noise, fit_kwargs, noise_sd=None):
-    """Refine one cluster's dipoles jointly on its window; keep the old ones if worse."""
-    from .dipole_fit import refine_joint
+def data_errors(grid, easting, northing, noise, position_error=POSITION_ERROR):
+    """Standard deviation per datum: instrument noise and the position error's effect.
 
-    noise_sd = noise if noise_sd is None else noise_sd
-    if not fits or index.size <= 10 * len(fits):
-        return fits
-    e, n = east[index], north[index]
-    sd = _errors(data, noise_sd, RELATIVE_ERROR[kind])
-    before = (data - _model_at(fits, e, n, height)) / sd
-    try:
-        joint = refine_joint(
-            kind,
-            e,
-            n,
-            np.full(index.size, float(height)),
-            data,
-            fits,
-            noise=sd,
-            **fit_kwargs,
-        )
-    except (ValueError, np.linalg.LinAlgError):
-        return fits
-    after = (data - _model_at(joint, e, n, height)) / sd
-    if not float(after @ after) < float(before @ before):
-        return fits
-    out = []
-    for old, fit in zip(fits, joint, strict=True):
-        moved = np.hypot(*(np.subtract(_position(fit), _position(old))))
-        out.append(fit if _acceptable(fit) and moved < 0.5 else old)
-    return _keep_strong(out, e, n, height, noise)
+    A position off by δ misreads a datum by about |∇d|·δ ("effective variance"), so
+    ``σ² = noise² + (position_error · |∇d|)²`` with the gradient taken from the
+    channel's grid. On a strong anomaly's steep flanks a centimetre of position
+    error misfits the data by many noise levels; in units of this error such a
+    misfit is not a missed target.
+
+    Parameters
+    ----------
+    grid : Grid
+        The gridded channel.
+    easting, northing : ndarray
+        Data positions (m).
+    noise : float
+        Instrument noise standard deviation (data units).
+    position_error : float
+        Position standard deviation per axis (m).
+
+    Returns
+    -------
+    ndarray
+        Standard deviations (data units), finite and positive.
+
+    Examples
+    --------
+    >>> from processing.gridding import Grid
+    >>> g = Grid(np.tile(np.arange(5.0), (5, 1)), np.arange(5.0), np.arange(4.0, -1, -1), 1.0)
+    >>> data_errors(g, np.array([2.0]), np.array([2.0]), 0.03, position_error=0.04).round(3)
+    array([0.05])
+    """
+    values = np.where(np.isfinite(grid.values), grid.values, 0.0)
+    d_north, d_east = np.gradient(values, grid.spacing)
+    slope = Grid(np.hypot(d_east, d_north), grid.easting, grid.northing, grid.spacing)
+    gradient = np.nan_to_num(slope.sample(easting, northing))
+    base = noise if np.isfinite(noise) and noise > 0 else 1e-12
+    return np.sqrt(base**2 + (position_error * gradient) ** 2)
 
 
 def _pick_options(kind):
     return {"min_separation": EMI_SEPARATION} if kind == "emi" else {}
 
 
-def _refine_groups(kind, east, north, height, clean, rows, radius, noise, fit_kwargs):
-    """Refine the dipoles jointly group by group (chains of fits closer than ``radius``).
+def _fit_group(
+    kind, east, north, height, data, index, seeds, *, radius, seed, fit_kwargs, noise, max_extra
+):
+    """Fit one group's window jointly: a dipole seeded at each seed, then BIC prunes or adds.
 
-    Small joint problems instead of one over the survey: each group's window is the
-    data within ``radius`` of its dipoles (other groups' models are not subtracted:
-    a spurious dipole of one group would then corrupt its neighbours' data).
+    Returns the physical, clearly-above-noise dipoles within the window.
     """
-    if not rows or kind not in REFINE_KINDS:
-        return rows
-    ok = np.isfinite(east) & np.isfinite(north) & np.isfinite(clean)
-    fe = np.array([_position(f)[0] for _, f, _ in rows])
-    fn = np.array([_position(f)[1] for _, f, _ in rows])
-    labels = _groups(fe, fn, 0.5 * radius)
-    fits = [f for _, f, _ in rows]
-    for label in np.unique(labels):
-        member = np.flatnonzero(labels == label)
-        index = _window(east, north, ok, list(zip(fe[member], fn[member], strict=True)), radius)
-        if index.size <= 10 * member.size:
-            continue
-        data = clean[index]
-        group = [fits[j] for j in member]
-        refined = _refine_cluster(
-            kind, east, north, height, data, index, group, np.nan, fit_kwargs, noise_sd=noise
-        )
-        if len(refined) == len(group):
-            for j, fit in zip(member, refined, strict=True):
-                fits[j] = fit
-    out = []
-    for (meta, _, n_dipoles), fit in zip(rows, fits, strict=True):
-        meta = dict(meta, reliable=bool(fit.coherence >= MIN_COHERENCE and fit.converged))
-        out.append((meta, fit, n_dipoles))
-    return out
+    from .dipole_fit import fit_seeded
 
-
-def _dedupe(rows, distance=DEDUPE_DISTANCE):
-    """Drop fits within ``distance`` of a better-centred fit of the same channel."""
-    order = sorted(
-        range(len(rows)), key=lambda k: (not rows[k][0]["reliable"], rows[k][0]["offset"])
+    if index.size < 30:
+        return []
+    e, n = east[index], north[index]
+    result = fit_seeded(
+        kind,
+        e,
+        n,
+        np.full(index.size, float(height)),
+        data,
+        np.asarray(seeds, float).reshape(-1, 2),
+        max_extra=max_extra,
+        seed=seed,
+        **fit_kwargs,
     )
+    seeds = np.asarray(seeds, float).reshape(-1, 2)
+    inside = [
+        fit
+        for fit in result.dipoles
+        if np.hypot(*(seeds - np.array(_position(fit))).T).min() <= radius
+    ]  # one drifted off to the window's edge fits a neighbour's tail
+    return _keep_strong(inside, e, n, height, noise)
+
+
+def _model_near(fits, east, north, height, index, reach=MODEL_REACH):
+    """Sum of the fits' predictions at the points ``index`` (each within ``reach`` m of it)."""
+    total = np.zeros(index.size)
+    e, n = east[index], north[index]
+    for fit in fits:
+        fe, fn = _position(fit)
+        near = np.hypot(e - fe, n - fn) <= reach
+        if near.any():
+            total[near] += fit.predict(e[near], n[near], float(height))
+    return total
+
+
+def _fit_channel(
+    kind,
+    east,
+    north,
+    height,
+    clean,
+    found,
+    *,
+    radius,
+    noise,
+    fit_kwargs,
+    sweeps,
+    max_extra=1,
+    line=None,
+    start=((), 0.0),
+):
+    """Fit every pick group, backfitting the groups and the background level in turn.
+
+    A group is a chain of picks whose windows (data within ``radius`` of a pick)
+    overlap; its picks seed one joint fit (:func:`processing.dipole_fit.fit_seeded`:
+    two targets under one pick get a dipole each, a pick the data do not need is
+    pruned, both by BIC). Deep targets reach past their group's window, so each
+    sweep refits every group on its data minus the other groups' current model,
+    seeded at its current dipoles, then re-estimates the background level from
+    what all the fits leave (the level first removed is lifted by dense anomalies).
+
+    The level is re-estimated per line when ``line`` labels are given (drift between
+    lines), from the residual: over dense anomalies a line's raw readings hold too
+    little background for its level, its residual does not.
+
+    ``start`` is (fits, level) of an earlier call: its fits join the group of their
+    nearest pick and seed it.
+
+    Returns
+    -------
+    (list of DipoleFit, float)
+        The fits and the level (per datum) removed on top of ``clean``.
+    """
+    ok = np.isfinite(east) & np.isfinite(north) & np.isfinite(clean)
+    labels = found.group_id.to_numpy(int)
+    picks = np.column_stack([found.easting.to_numpy(float), found.northing.to_numpy(float)])
+    fits = {int(g): [] for g in np.unique(labels)}
+    earlier, level = start
+    level = np.zeros(east.shape) + level
+    for fit in earlier:
+        fits[int(labels[_nearest(picks, fit)])].append(fit)
+    for sweep in range(sweeps):
+        for g in fits:
+            seeds = picks[labels == g]
+            index = _window(east, north, ok, seeds, radius)
+            others = [f for h, group in fits.items() if h != g for f in group]
+            data = clean[index] - level[index] - _model_near(others, east, north, height, index)
+            if fits[g]:
+                # the dipoles found, and any pick none of them explains
+                current = np.array([_position(f) for f in fits[g]])
+                far = [p for p in seeds if np.hypot(*(current - p).T).min() > DEDUPE_DISTANCE]
+                seeds = np.vstack([current, *far]) if far else current
+            fits[g] = _fit_group(
+                kind,
+                east,
+                north,
+                height,
+                data,
+                index,
+                seeds,
+                radius=radius,
+                seed=1000 * sweep + g,
+                fit_kwargs=fit_kwargs,
+                noise=noise,
+                max_extra=max_extra,
+            )
+            # a dipole nearer another group's pick is that group's target seen from
+            # the edge of this window: the other group fits it
+            fits[g] = [f for f in fits[g] if labels[_nearest(picks, f)] == g]
+        index = np.flatnonzero(ok)
+        everything = [f for group in fits.values() for f in group]
+        residual = clean[index] - level[index] - _model_near(everything, east, north, height, index)
+        labels_of_line = None if line is None else np.asarray(line)[index]
+        level[index] += residual - remove_level(residual, line=labels_of_line)
+    return [f for group in fits.values() for f in group], level
+
+
+def _peak_signal(fit, height):
+    """Largest |predicted datum| (mV or nT) within half a metre of the fit's position."""
+    e0, n0 = _position(fit)
+    de, dn = np.meshgrid(np.linspace(-0.5, 0.5, 5), np.linspace(-0.5, 0.5, 5))
+    values = fit.predict(e0 + de.ravel(), n0 + dn.ravel(), np.full(de.size, float(height)))
+    return float(np.max(np.abs(values)))
+
+
+def _dedupe(rows, height, distance=DEDUPE_DISTANCE):
+    """Drop fits within ``distance`` of a stronger fit of the same channel.
+
+    Two groups may both fit one target, and a joint fit may put a weak dipole next to
+    a strong one to soak up a position-error misfit: the stronger is the target.
+    """
+    order = sorted(range(len(rows)), key=lambda k: -_peak_signal(rows[k][1], height))
     kept = []
     for k in order:
-        p = rows[k][1].parameters
-        if all(
-            np.hypot(
-                p["target_easting"] - rows[j][1].parameters["target_easting"],
-                p["target_northing"] - rows[j][1].parameters["target_northing"],
-            )
-            > distance
-            for j in kept
-        ):
+        e0, n0 = _position(rows[k][1])
+        if all(np.hypot(*np.subtract(_position(rows[j][1]), (e0, n0))) > distance for j in kept):
             kept.append(k)
     return [rows[k] for k in sorted(kept)]
 
@@ -439,24 +465,29 @@ def process_survey(
     spacing=DEFAULT_SPACING,
     method="auto",
     fit_radius=FIT_RADIUS,
-    max_dipoles=3,
+    max_extra=1,
     progress=None,
     n_sigma=PICK_N_SIGMA,
     residual_rounds=RESIDUAL_ROUNDS,
+    sweeps=SWEEPS,
     antenna_height=None,
     antenna_offset=None,
 ):
     """Correct a survey, grid its channels, pick anomalies and fit dipoles.
 
-    Per channel: the background level is removed (sigma-clipped, per line); the
+    Per channel: the background level is removed (sigma-clipped); the
     instrument noise is measured from along-track second differences of the
     readings; the grid is picked at ``n_sigma`` times that noise (magnetic lobes
     of one dipole merged into one pick); then for every pick the scattered data
-    within ``fit_radius`` of it, at the corrected positions, are fitted with one
-    dipole seeded at each pick in that window (plus one more if the data support
-    it, and fewer if they do not, by BIC). Each window reports the dipoles nearest
-    its own pick, fits of one target from two windows are merged, and fits whose
-    depth sits at a bound or is unconstrained are dropped.
+    within ``fit_radius`` of it, at the corrected positions, are fitted. Picks whose
+    windows overlap form a group, fitted jointly with one dipole seeded at each
+    pick (plus up to ``max_extra`` more if the data support them, and fewer if
+    they do not, by BIC); every group is refitted ``sweeps`` times on its data
+    minus the other groups' model, and the background level is re-estimated, per
+    line, from what all fits leave. ``residual_rounds`` times, the residual is gridded and
+    picked for targets the fits missed, and their groups refitted. Fits whose
+    depth sits at a bound or is unconstrained are dropped, as are fits within
+    :data:`DEDUPE_DISTANCE` of a better-centred one.
 
     Parameters
     ----------
@@ -475,8 +506,8 @@ def process_survey(
         Position correction (see :func:`processing.correct`).
     fit_radius : float
         Data within this distance (m) of a pick are fitted (magnetics: 1.25 times).
-    max_dipoles : int
-        Most dipoles fitted jointly in one window.
+    max_extra : int
+        Most dipoles one group's fit may add beyond its picks (targets under one pick).
     antenna_height, antenna_offset : optional
         Mast geometry for the tilt correction (see :func:`processing.correct`).
     progress : callable, optional
@@ -485,6 +516,8 @@ def process_survey(
         Picking threshold in noise standard deviations.
     residual_rounds : int
         Rounds of picking and fitting what the fits leave unexplained.
+    sweeps : int
+        Backfitting sweeps over the groups (1: each group fitted once, alone).
 
     Returns
     -------
@@ -526,64 +559,75 @@ def process_survey(
         values = _channel_values(survey, channel)
         ok = np.isfinite(east) & np.isfinite(north) & np.isfinite(values)
         clean = np.full(values.shape, np.nan)
-        clean[ok] = remove_level(values[ok], line=None if line is None else np.asarray(line)[ok])
+        # survey-wide first; per line only from the fits' residual (see _fit_channel)
+        clean[ok] = remove_level(values[ok])
         noise = noise_level(values[ok])
         report(0.2 + 0.8 * k / len(channels), f"gridding {channel}")
         g = grid(east[ok], north[ok], clean[ok], spacing=spacing, crs=survey.crs, channel=channel)
         grids[channel] = g
         found = pick(g, kind=kind, noise=noise, n_sigma=n_sigma, **_pick_options(kind))
-        found["group_id"] = _groups(found.easting.to_numpy(), found.northing.to_numpy(), fit_radius)
+        radius = fit_radius * (1.25 if kind == "mag" else 1.0)
+        found["group_id"] = _link(found, GROUP_DISTANCE * radius)
         found.insert(0, "channel", channel)
         found.insert(0, "kind", kind)
-        picks.append(found)
         report(0.2 + 0.8 * (k + 0.5) / len(channels), f"fitting {len(found)} {channel} anomalies")
         fit_kwargs = {"bounds": {"depth": FIT_DEPTH_BOUNDS}}
         if kind == "mag":
             fit_kwargs.update(
                 field_inclination=field_inclination, field_declination=field_declination
             )
-        rows = _fit_windows(
-            kind,
-            east,
-            north,
-            height,
-            clean,
-            found,
-            radius=fit_radius * (1.25 if kind == "mag" else 1.0),
-            max_dipoles=max_dipoles,
-            fit_kwargs=fit_kwargs,
-        )
-        rows = _refine_groups(kind, east, north, height, clean, rows, fit_radius, noise, fit_kwargs)
-        for _ in range(residual_rounds):
-            # anomalies the fits leave unexplained: unresolved neighbours, missed picks
-            model = np.zeros(east.shape)
-            for _, fit, _ in rows:
-                model[ok] += fit.predict(east[ok], north[ok], float(height))
-            residual = np.where(ok, clean - model, np.nan)
-            rg = grid(east[ok], north[ok], residual[ok], spacing=spacing, channel=channel)
-            more = pick(rg, kind=kind, noise=noise, n_sigma=n_sigma, **_pick_options(kind))
-            if more.empty:
-                break
-            more["anomaly_id"] += int(found.anomaly_id.max()) + 1 if len(found) else 0
-            more["group_id"] = -1
-            extra = _fit_windows(
+        sd = np.full(values.shape, np.nan)
+        sd[ok] = data_errors(g, east[ok], north[ok], noise)
+        state = ((), 0.0)
+        for round_ in range(1 + residual_rounds):
+            state = _fit_channel(
                 kind,
                 east,
                 north,
                 height,
-                residual,
-                more,
-                radius=fit_radius * (1.25 if kind == "mag" else 1.0),
-                max_dipoles=max_dipoles,
+                clean,
+                found,
+                radius=radius,
+                noise=noise,
                 fit_kwargs=fit_kwargs,
+                sweeps=sweeps if round_ == 0 else 1,
+                max_extra=max_extra,
+                line=line,
+                start=state,
             )
-            if not extra:
+            if round_ == residual_rounds:
                 break
-            rows = _refine_groups(
-                kind, east, north, height, clean, rows + extra, fit_radius, noise, fit_kwargs
-            )
-        rows = _dedupe([row for row in rows if _acceptable(row[1])])
-        for meta, fit, n_dipoles in rows:
+            # anomalies the fits leave unexplained: unresolved neighbours, missed picks
+            index = np.flatnonzero(ok)
+            residual = clean[index] - state[1][index]
+            residual -= _model_near(state[0], east, north, height, index)
+            # in units of each datum's error: position-error misfits are not targets
+            zg = grid(east[index], north[index], residual / sd[index], spacing=spacing)
+            more = pick(zg, kind=kind, noise=1.0, n_sigma=n_sigma, **_pick_options(kind))
+            if more.empty:
+                break
+            more["anomaly_id"] += int(found.anomaly_id.max()) + 1 if len(found) else 0
+            more["group_id"] = _join(found, more, GROUP_DISTANCE * radius)
+            found = pd.concat([found, more[found.columns.intersection(more.columns)]])
+            found = found.reset_index(drop=True)
+        picks.append(found)
+        rows = []
+        pe, pn = found.easting.to_numpy(float), found.northing.to_numpy(float)
+        for fit in (f for f in state[0] if _acceptable(f)):
+            fe, fn = _position(fit)
+            to_picks = np.hypot(pe - fe, pn - fn)
+            nearest = int(np.argmin(to_picks))
+            meta = {
+                "anomaly_id": int(found.anomaly_id.iloc[nearest]),
+                "group_id": int(found.group_id.iloc[nearest]),
+                "offset": float(to_picks[nearest]),
+                "reliable": bool(fit.coherence >= MIN_COHERENCE and fit.converged),
+            }
+            rows.append((meta, fit))
+        rows = _dedupe([(meta, fit, 0) for meta, fit in rows], height)
+        sizes = pd.Series([meta["group_id"] for meta, _, _ in rows]).value_counts()
+        for meta, fit, _ in rows:
+            n_dipoles = int(sizes[meta["group_id"]])
             fit_rows.append(({"kind": kind, "channel": channel, **meta}, fit, n_dipoles))
     report(1.0, "done")
     anomalies = pd.concat(picks, ignore_index=True) if picks else pd.DataFrame()
@@ -597,8 +641,9 @@ def process_survey(
         "field_declination": field_declination,
         "spacing": spacing,
         "fit_radius": fit_radius,
-        "max_dipoles": max_dipoles,
+        "max_extra": max_extra,
         "n_sigma": n_sigma,
         "residual_rounds": residual_rounds,
+        "sweeps": sweeps,
     }
     return ProcessResult(survey, correction, grids, anomalies, fits_table(fit_rows), parameters)
