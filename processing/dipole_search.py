@@ -23,6 +23,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from numba import jit, prange
 from scipy.optimize import least_squares
 
 __all__ = [
@@ -125,6 +126,73 @@ def mag_design(easting, northing, upward, target, direction):
     return scale[..., None] * (3.0 * along[..., None] * unit - direction[None, None, :])
 
 
+def _normal_kernel(easting, northing, upward, data, weights, target, direction, gram, rhs):
+    """Normal equations of the linear part at every trial position, without the design.
+
+    ``direction`` of length 3 selects the magnetic columns; of length 0, the EMI
+    tensor's six. Writes ``gram`` (m, k, k) and ``rhs`` (m, k).
+    """
+    k = rhs.shape[1]
+    for t in prange(target.shape[0]):
+        row = np.empty(k)
+        for i in range(easting.size):
+            rx = easting[i] - target[t, 0]
+            ry = northing[i] - target[t, 1]
+            rz = upward[i] + target[t, 2]
+            r2 = rx * rx + ry * ry + rz * rz
+            inv3 = 1.0 / (r2 * math.sqrt(r2))
+            if k == 6:
+                hx = 3.0 * rx * rz / r2 * inv3
+                hy = 3.0 * ry * rz / r2 * inv3
+                hz = (3.0 * rz * rz / r2 - 1.0) * inv3
+                row[0], row[1], row[2] = hx * hx, hy * hy, hz * hz
+                row[3], row[4], row[5] = 2 * hx * hy, 2 * hx * hz, 2 * hy * hz
+            else:
+                r = math.sqrt(r2)
+                along = (rx * direction[0] + ry * direction[1] + rz * direction[2]) / r
+                scale = 100.0 * inv3  # μ0/4π in nT·m³/(A·m²)
+                row[0] = scale * (3.0 * along * rx / r - direction[0])
+                row[1] = scale * (3.0 * along * ry / r - direction[1])
+                row[2] = scale * (3.0 * along * rz / r - direction[2])
+            w = weights[i] * weights[i]
+            for a in range(k):
+                rhs[t, a] += w * row[a] * data[i]
+                for b in range(a, k):
+                    gram[t, a, b] += w * row[a] * row[b]
+        for a in range(k):
+            for b in range(a):
+                gram[t, a, b] = gram[t, b, a]
+
+
+_normal_jit = jit(nopython=True, parallel=True, error_model="numpy", cache=True)(_normal_kernel)
+
+
+def _grid_rss(easting, northing, upward, data, weights, target, direction):
+    """Residual sum of squares of the best linear part at every trial position."""
+    k = 6 if direction is None else 3
+    w = np.ones(data.size) if weights is None else np.asarray(weights, float)
+    gram = np.zeros((len(target), k, k))
+    rhs = np.zeros((len(target), k))
+    _normal_jit(
+        easting,
+        northing,
+        upward,
+        data,
+        w,
+        np.ascontiguousarray(target, float),
+        np.zeros(0) if direction is None else np.asarray(direction, float),
+        gram,
+        rhs,
+    )
+    # columns fall off as 1/r⁶ (1/r³): scale them before solving
+    norms = np.sqrt(np.einsum("mkk->mk", gram))
+    norms[norms == 0] = 1.0
+    scaled = gram / (norms[:, :, None] * norms[:, None, :]) + 1e-10 * np.eye(k)[None]
+    coef = np.linalg.solve(scaled, (rhs / norms)[..., None])[..., 0]
+    wd = w * data
+    return np.maximum(float(wd @ wd) - np.einsum("mk,mk->m", coef, rhs / norms), 0.0)
+
+
 def _solve(design, data, weights):
     """Best tensor entries and residual sum of squares at every trial position."""
     if weights is not None:
@@ -134,9 +202,11 @@ def _solve(design, data, weights):
     norms = np.sqrt(np.einsum("mnk,mnk->mk", design, design))
     norms[norms == 0] = 1.0
     scaled = design / norms[:, None, :]
-    gram = np.einsum("mni,mnj->mij", scaled, scaled)
+    # batched BLAS products: several times faster than the equivalent einsum
+    transposed = scaled.transpose(0, 2, 1)
+    gram = transposed @ scaled
     gram += 1e-10 * np.eye(design.shape[-1])[None]
-    rhs = np.einsum("mnk,n->mk", scaled, data)
+    rhs = transposed @ data
     coef = np.linalg.solve(gram, rhs[..., None])[..., 0]
     rss = float(data @ data) - np.einsum("mk,mk->m", coef, rhs)
     return coef / norms, np.maximum(rss, 0.0)
@@ -212,7 +282,7 @@ def candidates(
     direction=None,
     weights=None,
     radius=0.5,
-    step=0.1,
+    step=0.125,
     depth_bounds=(0.01, 10.0),
     keep=2,
 ):
@@ -267,11 +337,9 @@ def candidates(
         depths = np.array([0.5 * sum(depth_bounds)])
     ge, gn, gd = np.meshgrid(centre[0] + offsets, centre[1] + offsets, depths, indexing="ij")
     trial = np.column_stack([ge.ravel(), gn.ravel(), gd.ravel()])
-    rss = np.empty(len(trial))
-    chunk = max(1, 2_000_000 // (6 * max(data.size, 1)))  # bound the memory (~100 MB)
-    for start in range(0, len(trial), chunk):
-        part = trial[start : start + chunk]
-        rss[start : start + chunk] = _solve(design_of(part), data, weights)[1]
+    rss = _grid_rss(
+        easting, northing, upward, data, weights, trial, None if kind == "emi" else direction
+    )
     order = np.argsort(rss)
     chosen = []
     for i in order:
@@ -296,7 +364,7 @@ def candidates(
     out = []
     for i in chosen:
         u0 = np.array([trial[i, 0], trial[i, 1], math.log(trial[i, 2])])
-        u = least_squares(residual, u0, method="lm", x_scale=[0.1, 0.1, 0.2], max_nfev=30).x
+        u = least_squares(residual, u0, method="lm", x_scale=[0.1, 0.1, 0.2], max_nfev=20).x
         target = target_of(u)
         coef = linear(target)[1]
         if kind == "mag":

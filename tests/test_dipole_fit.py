@@ -233,9 +233,9 @@ def test_fit_prediction_and_user_start():
     data = emi_response(east, north, EMI_HEIGHT, **truth)
     start = {name: truth[name] + 0.05 for name in ("target_easting", "target_northing", "depth")}
     fit = fit_emi(east, north, EMI_HEIGHT, data, n_starts=0, start=start)
-    # 4 grid-search starts (2 positions, axial and plate-like), 3 screened informed
-    # starts, the user's, no random ones, 2 turned-axis restarts
-    assert fit.n_starts == 10
+    # 4 grid-search starts (2 positions, axial and plate-like), 1 screened informed
+    # start, the user's, no random ones, 2 turned-axis restarts
+    assert fit.n_starts == 8
     np.testing.assert_allclose(fit.predict(east, north, EMI_HEIGHT), data, atol=1e-8)
 
 

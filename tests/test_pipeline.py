@@ -137,3 +137,27 @@ def test_isolated_targets_are_fitted_with_uncertainties():
         sd = fits[f"{name}_sd"]
         assert np.isfinite(sd).all() and (sd > 0).all()
     assert {"anomaly_id", "reliable", "n_points", "coherence"} <= set(fits.columns)
+
+
+def test_close_pair_and_deep_neighbour_are_each_fitted():
+    # Two targets 0.8 m apart under one anomaly, and a deep one 1.6 m away whose
+    # response reaches into their window: the group's joint fit splits the pair,
+    # and the backfitting removes each group's model from the other's data.
+    targets = [
+        BuriedTarget(2.5, 1.0, 0.5, 6.0, 40.0, 90.0, 10.0, 0.4),
+        BuriedTarget(3.3, 1.0, 0.6, 5.0, 30.0, 60.0, 100.0, 0.3),
+        BuriedTarget(4.9, 1.5, 0.9, 8.0, 60.0, 30.0, 45.0, 0.8),
+    ]
+    sim = realistic_survey(
+        sigma2=1e-5,
+        seed=8,
+        targets=targets,
+        n_passes=6,
+        pass_length=7.0,
+        azimuth=70.0,
+        origin=(500600.0, 4400200.0),
+        field=FIELD,
+    )
+    result = run(sim)
+    for kind in ("emi", "mag"):
+        assert hits(result, sim.targets, kind).all(), kind

@@ -1,0 +1,132 @@
+"""Tests of processing.dipole_search: the linear parts at a trial position, and starts.
+
+References: the forward models of processing.dipole (the design matrices must
+reproduce them exactly), eigen-decomposition of a known tensor, and recovery of
+random noise-free targets, whose global minimum is the truth.
+"""
+
+import numpy as np
+import pytest
+
+from processing.dipole import _field_direction, emi_response, mag_anomaly
+from processing.dipole_fit import fit_emi, fit_mag
+from processing.dipole_search import (
+    axisymmetric,
+    best_tensor,
+    candidates,
+    mag_design,
+    tensor_design,
+)
+
+FIELD = (65.0, 2.0)
+
+
+def cart_patch():
+    """Five cart passes 0.5 m apart, readings every 5 cm over 3 m."""
+    e, n = np.meshgrid(np.arange(-1.0, 1.0001, 0.5), np.arange(-1.5, 1.5001, 0.05))
+    return e.ravel(), n.ravel()
+
+
+def random_emi_targets(count, seed=3):
+    rng = np.random.default_rng(seed)
+    for _ in range(count):
+        m1 = rng.uniform(3.0, 10.0)
+        yield {
+            "target_easting": rng.uniform(-0.3, 0.3),
+            "target_northing": rng.uniform(-0.3, 0.3),
+            "depth": rng.uniform(0.3, 1.0),
+            "m1": m1,
+            "m2": float(np.clip(m1 * rng.uniform(2.0, 10.0), 10.0, 100.0)),
+            "inclination": float(np.degrees(np.arccos(rng.uniform(-1, 1)))),
+            "azimuth": rng.uniform(0.0, 360.0),
+        }
+
+
+def test_tensor_design_reproduces_the_axisymmetric_response():
+    e, n = cart_patch()
+    up = np.full(e.size, 0.4)
+    for truth in random_emi_targets(5):
+        theta, phi = np.radians(truth["inclination"]), np.radians(truth["azimuth"])
+        a = np.array([np.sin(theta) * np.cos(phi), np.sin(theta) * np.sin(phi), np.cos(theta)])
+        tensor = truth["m1"] * np.eye(3) + (truth["m2"] - truth["m1"]) * np.outer(a, a)
+        entries = tensor[[0, 1, 2, 0, 0, 1], [0, 1, 2, 1, 2, 2]]
+        position = [[truth["target_easting"], truth["target_northing"], truth["depth"]]]
+        design = tensor_design(e, n, up, position)[0]
+        np.testing.assert_allclose(design @ entries, emi_response(e, n, up, **truth), rtol=1e-10)
+        found, rss = best_tensor(e, n, up, emi_response(e, n, up, **truth), position[0])
+        np.testing.assert_allclose(found, tensor, rtol=1e-6, atol=1e-6)
+        m1, m2, inc, az = axisymmetric(found)[0]
+        assert m1 == pytest.approx(truth["m1"], rel=1e-6)
+        assert m2 == pytest.approx(truth["m2"], rel=1e-6)
+        # the axis up to its sign
+        b = np.array([np.sin(inc) * np.cos(az), np.sin(inc) * np.sin(az), np.cos(inc)])
+        assert abs(b @ a) == pytest.approx(1.0, abs=1e-8)
+
+
+def test_plate_like_reading_of_a_plate():
+    m1, m2, inc, _ = axisymmetric(np.diag([9.0, 9.0, 2.0]))[1]
+    assert (m1, m2, inc) == pytest.approx((9.0, 2.0, 0.0))
+
+
+def test_mag_design_reproduces_mag_anomaly():
+    e, n = cart_patch()
+    up = np.full(e.size, 0.3)
+    moment = (0.2, -0.4, 0.3)
+    design = mag_design(e, n, up, [[0.1, -0.2, 0.6]], _field_direction(*FIELD))[0]
+    expected = mag_anomaly(
+        e,
+        n,
+        up,
+        target_easting=0.1,
+        target_northing=-0.2,
+        depth=0.6,
+        moment=moment,
+        field_inclination=FIELD[0],
+        field_declination=FIELD[1],
+    )
+    np.testing.assert_allclose(design @ moment, expected, rtol=1e-10)
+
+
+def test_candidates_find_random_targets_from_the_patch_centre():
+    e, n = cart_patch()
+    up = np.full(e.size, 0.4)
+    for truth in random_emi_targets(8):
+        data = emi_response(e, n, up, **truth)
+        best = candidates("emi", e, n, up, data, (0.0, 0.0), depth_bounds=(0.05, 3.0))[0]
+        np.testing.assert_allclose(
+            best[:3], [truth[k] for k in ("target_easting", "target_northing", "depth")], atol=1e-3
+        )
+
+
+def test_fits_reach_the_global_minimum_on_inclined_targets():
+    # Inclined targets with m2 >> m1 used to trap the angle search in sphere- or
+    # plate-like false minima (misfits 10-100 times the noise).
+    e, n = cart_patch()
+    rng = np.random.default_rng(0)
+    for truth in random_emi_targets(8, seed=11):
+        data = emi_response(e, n, 0.4, **truth) + rng.normal(0.0, 0.2, e.size)
+        fit = fit_emi(e, n, 0.4, data, bounds={"depth": (0.05, 3.0)})
+        assert fit.misfit < 0.25  # the noise, 0.2 mV
+        for name in ("target_easting", "target_northing", "depth"):
+            assert fit.parameters[name] == pytest.approx(truth[name], abs=0.03), name
+
+
+def test_magnetic_fit_of_a_random_moment():
+    e, n = cart_patch()
+    rng = np.random.default_rng(5)
+    for _ in range(4):
+        moment = rng.normal(size=3)
+        moment *= rng.uniform(0.05, 1.0) / np.linalg.norm(moment)
+        truth = dict(target_easting=rng.uniform(-0.3, 0.3), target_northing=0.1, depth=0.7)
+        data = mag_anomaly(
+            e,
+            n,
+            0.3,
+            **truth,
+            moment=moment,
+            field_inclination=FIELD[0],
+            field_declination=FIELD[1],
+        )
+        fit = fit_mag(e, n, 0.3, data, field_inclination=FIELD[0], field_declination=FIELD[1])
+        for name, value in truth.items():
+            assert fit.parameters[name] == pytest.approx(value, abs=1e-3), name
