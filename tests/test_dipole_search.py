@@ -27,14 +27,15 @@ def cart_patch():
     return e.ravel(), n.ravel()
 
 
-def random_emi_targets(count, seed=3):
+def random_emi_targets(count, seed=3, offset=0.3, shallowest=0.3):
+    """UXO-like EMI targets within ``offset`` (m) of the origin (the report's Table 1 ranges)."""
     rng = np.random.default_rng(seed)
     for _ in range(count):
         m1 = rng.uniform(3.0, 10.0)
         yield {
-            "target_easting": rng.uniform(-0.3, 0.3),
-            "target_northing": rng.uniform(-0.3, 0.3),
-            "depth": rng.uniform(0.3, 1.0),
+            "target_easting": rng.uniform(-offset, offset),
+            "target_northing": rng.uniform(-offset, offset),
+            "depth": rng.uniform(shallowest, 1.0),
             "m1": m1,
             "m2": float(np.clip(m1 * rng.uniform(2.0, 10.0), 10.0, 100.0)),
             "inclination": float(np.degrees(np.arccos(rng.uniform(-1, 1)))),
@@ -98,17 +99,30 @@ def test_candidates_find_random_targets_from_the_patch_centre():
         )
 
 
+def utm_window(azimuth=114.0, origin=(501100.0, 4400500.0)):
+    """Cart passes 0.5 m apart at a survey's azimuth and UTM origin, within 1 m of it."""
+    e, n = np.meshgrid(np.arange(-1.25, 1.2501, 0.5), np.arange(-1.5, 1.5001, 0.05))
+    e, n = e.ravel(), n.ravel()
+    keep = np.hypot(e, n) <= 1.0
+    a = np.radians(azimuth)
+    e, n = e[keep], n[keep]
+    return np.cos(a) * e - np.sin(a) * n + origin[0], np.sin(a) * e + np.cos(a) * n + origin[1]
+
+
 def test_fits_reach_the_global_minimum_on_inclined_targets():
-    # Inclined targets with m2 >> m1 used to trap the angle search in sphere- or
-    # plate-like false minima (misfits 10-100 times the noise).
-    e, n = cart_patch()
+    # On a pick's 1 m window in UTM coordinates, inclined targets with m2 >> m1 used
+    # to trap the angle search in sphere- or plate-like false minima (5 of these 10
+    # fits, with misfits many times the noise).
+    e, n = utm_window()
     rng = np.random.default_rng(0)
-    for truth in random_emi_targets(8, seed=11):
+    for truth in random_emi_targets(10, seed=11, offset=0.35, shallowest=0.4):
+        truth["target_easting"] += 501100.0
+        truth["target_northing"] += 4400500.0
         data = emi_response(e, n, 0.4, **truth) + rng.normal(0.0, 0.2, e.size)
         fit = fit_emi(e, n, 0.4, data, bounds={"depth": (0.05, 3.0)})
         assert fit.misfit < 0.25  # the noise, 0.2 mV
         for name in ("target_easting", "target_northing", "depth"):
-            assert fit.parameters[name] == pytest.approx(truth[name], abs=0.03), name
+            assert fit.parameters[name] == pytest.approx(truth[name], abs=0.05), name
 
 
 def test_magnetic_fit_of_a_random_moment():

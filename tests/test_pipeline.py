@@ -152,7 +152,7 @@ def test_close_pair_and_deep_neighbour_are_each_fitted():
         sigma2=1e-5,
         seed=8,
         targets=targets,
-        n_passes=6,
+        n_passes=8,  # the deep target's magnetic anomaly is 3 m across
         pass_length=7.0,
         azimuth=70.0,
         origin=(500600.0, 4400200.0),
