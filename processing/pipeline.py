@@ -26,6 +26,7 @@ __all__ = [
     "MIN_SIGNAL",
     "PICK_N_SIGMA",
     "POSITION_ERROR",
+    "WEIGHTED_KINDS",
     "ProcessResult",
     "SWEEPS",
     "data_errors",
@@ -54,13 +55,17 @@ EMI_SEPARATION = 0.5
 #: Dipoles whose largest predicted signal in their window is below this many noise
 #: standard deviations are dropped (they fit wiggles, not targets).
 MIN_SIGNAL = 3.0
-#: Position error (m, per axis) left after the correction: the corrected tracks of the
-#: simulator's carts are off by 1-3 cm, and over a strong shallow target that misfits
-#: the data far beyond the instrument noise. Residual peaks are picked in units of
-#: :func:`data_errors` so that such misfits are not taken for missed targets. (Fits
-#: weighted by it did worse on benchmarks/bench_targets.py: the error is smooth along
-#: track, not random, and the weights blind the fits to the peak that fixes the depth.)
-POSITION_ERROR = 0.02
+#: Position error (m, per axis) left after the correction, per channel kind, for
+#: :func:`data_errors`: the corrected tracks of the simulator's carts are off by
+#: 1-3 cm, and over a strong shallow target that misfits the data far beyond the
+#: instrument noise. Residual peaks are picked in units of those errors, so that such
+#: misfits are not taken for missed targets.
+POSITION_ERROR = {"emi": 0.01, "mag": 0.02}
+#: Channel kinds whose fits are weighted by :func:`data_errors` ("effective
+#: variance"). On benchmarks/bench_targets.py weighting raised the EMI score from
+#: 0.75 to 0.80; the magnetic fits were not weighted (0.93 without it), since the
+#: weights also blind a fit to the steep flanks that fix a 1/r³ anomaly's depth.
+WEIGHTED_KINDS = ("emi",)
 #: Sweeps of :func:`_fit_channel`: each group refitted with its neighbours' model removed.
 SWEEPS = 2
 #: Picks closer than this many fit radii are fitted jointly (a group); farther ones
@@ -260,7 +265,7 @@ def _keep_strong(fits, east, north, height, noise):
     return kept
 
 
-def data_errors(grid, easting, northing, noise, position_error=POSITION_ERROR):
+def data_errors(grid, easting, northing, noise, position_error=0.02):
     """Standard deviation per datum: instrument noise and the position error's effect.
 
     A position off by δ misreads a datum by about |∇d|·δ ("effective variance"), so
@@ -305,11 +310,12 @@ def _pick_options(kind):
 
 
 def _fit_group(
-    kind, east, north, height, data, index, seeds, *, radius, seed, fit_kwargs, noise, max_extra
+    kind, east, north, height, data, index, seeds, *, radius, seed, fit_kwargs, noise, sd, max_extra
 ):
     """Fit one group's window jointly: a dipole seeded at each seed, then BIC prunes or adds.
 
-    Returns the physical, clearly-above-noise dipoles within the window.
+    ``sd`` (per datum, all data) weights the fit of :data:`WEIGHTED_KINDS`. Returns
+    the physical, clearly-above-noise dipoles within the window.
     """
     from .dipole_fit import fit_seeded
 
@@ -325,6 +331,7 @@ def _fit_group(
         np.asarray(seeds, float).reshape(-1, 2),
         max_extra=max_extra,
         seed=seed,
+        noise=sd[index] if kind in WEIGHTED_KINDS else None,
         **fit_kwargs,
     )
     seeds = np.asarray(seeds, float).reshape(-1, 2)
@@ -358,6 +365,7 @@ def _fit_channel(
     *,
     radius,
     noise,
+    sd,
     fit_kwargs,
     sweeps,
     max_extra=1,
@@ -417,6 +425,7 @@ def _fit_channel(
                 seed=1000 * sweep + g,
                 fit_kwargs=fit_kwargs,
                 noise=noise,
+                sd=sd,
                 max_extra=max_extra,
             )
             # a dipole nearer another group's pick is that group's target seen from
@@ -577,7 +586,7 @@ def process_survey(
                 field_inclination=field_inclination, field_declination=field_declination
             )
         sd = np.full(values.shape, np.nan)
-        sd[ok] = data_errors(g, east[ok], north[ok], noise)
+        sd[ok] = data_errors(g, east[ok], north[ok], noise, POSITION_ERROR[kind])
         state = ((), 0.0)
         for round_ in range(1 + residual_rounds):
             state = _fit_channel(
@@ -589,6 +598,7 @@ def process_survey(
                 found,
                 radius=radius,
                 noise=noise,
+                sd=sd,
                 fit_kwargs=fit_kwargs,
                 sweeps=sweeps if round_ == 0 else 1,
                 max_extra=max_extra,
