@@ -114,7 +114,9 @@ def run(sim, **options):
 def main():
     """Score and time every survey, then print the means."""
     rows = []
-    for seed, sigma2 in ((11, 1e-6), (12, 1e-4), (13, 1e-3), (14, 1e-5)):
+    # seeds 11-14 were used while tuning process_survey; 15-18 were not
+    noise = (1e-6, 1e-4, 1e-3, 1e-5)
+    for seed, sigma2 in zip(range(11, 19), noise * 2, strict=True):
         sim = held_out_survey(seed, sigma2)
         t0 = time.perf_counter()
         result = run(sim)
@@ -130,7 +132,9 @@ def main():
         print(rows[-1], flush=True)
     table = pd.DataFrame(rows)
     print(table.to_string(index=False))
-    print(f"mean EMI {table.emi.mean():.2f}, mean mag {table.mag.mean():.2f} (goal 0.80 each)")
+    for label, part in (("tuning seeds 11-14", table[:4]), ("fresh seeds 15-18", table[4:])):
+        print(f"{label}: mean EMI {part.emi.mean():.2f}, mean mag {part.mag.mean():.2f}")
+    print(f"all: mean EMI {table.emi.mean():.2f}, mean mag {table.mag.mean():.2f} (goal 0.80 each)")
 
 
 if __name__ == "__main__":
