@@ -1308,42 +1308,6 @@ def fit_multi(
     )
 
 
-def _screen_around(problem, full, dipole, lower, upper, offsets):
-    """``full`` with one dipole moved to the best of a coarse grid around its position.
-
-    Like :func:`_screen` but with the horizontal offsets given, for every kind (the
-    peak of a magnetic lobe can sit half a metre from its source), and the others
-    held where they are. Returns the candidates sorted by projected cost.
-    """
-    base = dipole * problem.size
-    depths = full[base + 2] * np.array([0.5, 0.7, 1.0, 1.4, 2.0])
-    candidates = []
-    if problem.kind == "emi":
-        angles = np.radians([0.0, 45.0, 90.0, 135.0])
-        grid = [
-            (de, dn, z, t, p)
-            for z in depths
-            for de in offsets
-            for dn in offsets
-            for t in angles
-            for p in (angles if t > 0 else angles[:1])
-        ]
-    else:
-        grid = [(de, dn, z) for z in depths for de in offsets for dn in offsets]
-    for values in grid:
-        candidate = full.copy()
-        candidate[base] += values[0]
-        candidate[base + 1] += values[1]
-        candidate[base + 2] = values[2]
-        if problem.kind == "emi":
-            candidate[base + 5], candidate[base + 6] = values[3], values[4]
-        candidate = np.clip(candidate, lower, upper)
-        cost = problem.projected_cost(problem.to_projected(candidate))
-        candidates.append((cost if np.isfinite(cost) else np.inf, len(candidates), candidate))
-    candidates.sort(key=lambda item: item[:2])
-    return [candidate for _, _, candidate in candidates]
-
-
 def _search_around(problem, full, dipole, lower, upper):
     """``full`` with one dipole replaced by the best grid-search start near it.
 
