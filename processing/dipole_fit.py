@@ -1390,9 +1390,10 @@ def fit_seeded(
     :func:`fit_multi` finds every dipole from residual peaks; when the anomalies
     were already picked (several overlapping ones, or the two lobes of a magnetic
     anomaly), starting each dipole at its pick is faster and lands in the right
-    basin far more often. Each seeded dipole is first moved to the best point of
-    a coarse grid of positions (±0.5 m), depths and (EMI) axes with the others
-    held (two sweeps), then all are refined jointly from that start and
+    basin far more often. Each seeded dipole is first placed by the position grid
+    search of :mod:`processing.dipole_search` (±0.5 m, linear part solved exactly)
+    on the data minus the others' model (two sweeps), then all are refined jointly
+    from that start and
     ``n_starts`` perturbed copies. Then, as in :func:`fit_multi`, the weakest
     dipole is dropped while the smaller model is as good by the criterion or the
     misfit barely changes (``prune``; e.g. two seeds on one magnetic anomaly),
