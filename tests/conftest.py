@@ -1,5 +1,7 @@
 """Shared fixtures: seeded data, the shared real surveys, an artefacts folder."""
 
+import os
+import subprocess
 from pathlib import Path
 
 import numpy as np
@@ -9,8 +11,31 @@ import pytest
 from processing import Survey
 
 ROOT = Path(__file__).resolve().parents[1]
-#: shared/ sits beside the repository, on the developers' machines and in CI.
-SHARED = ROOT.parent / "shared"
+
+
+def _shared():
+    """The project's shared/ folder (the real surveys).
+
+    It sits beside the repository on the developers' machines and in CI; a clone
+    made elsewhere (e.g. ``git clone . "$(mktemp -d)"``) finds it beside the
+    repository it was cloned from. ``CARTGPS_SHARED`` overrides both.
+    """
+    places = [os.environ.get("CARTGPS_SHARED"), ROOT.parent / "shared"]
+    origin = subprocess.run(
+        ["git", "-C", str(ROOT), "config", "--get", "remote.origin.url"],
+        capture_output=True,
+        text=True,
+        check=False,
+    ).stdout.strip()
+    if origin and "://" not in origin:  # a local clone: origin is a path
+        places.append((ROOT / origin).resolve().parent / "shared")
+    for place in places:
+        if place and (Path(place) / "real_surveys").is_dir():
+            return Path(place)
+    return ROOT.parent / "shared"
+
+
+SHARED = _shared()
 REAL = SHARED / "real_surveys"
 ARTIFACTS = ROOT / "artifacts"
 

@@ -16,12 +16,13 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import REAL
 
 from processing.errors import SurveyError, TooFewFixesError, ValueRangeError
 from processing.motion import MOTION_KINDS, NO_FIX, CartMotionHMM
 from processing.simulate import realistic_survey
 
-EM31 = Path(__file__).resolve().parents[2] / "shared/real_surveys/geonics_em31_sea_ice/041118A.R31"
+EM31 = REAL / "geonics_em31_sea_ice" / "041118A.R31"
 ARTIFACTS = Path(__file__).resolve().parents[1] / "artifacts"
 
 NO_JIT_SCRIPT = """

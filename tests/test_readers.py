@@ -18,6 +18,7 @@ import numpy as np
 import pandas as pd
 import pyproj
 import pytest
+from conftest import REAL
 
 from processing.errors import (
     ColumnError,
@@ -36,9 +37,8 @@ from processing.readers import (
     utm_crs_for,
 )
 
-SHARED = Path(__file__).resolve().parents[2] / "shared"
-EM31 = SHARED / "real_surveys" / "geonics_em31_sea_ice"
-G858 = SHARED / "real_surveys" / "g858_gradiometer_grid" / "Mag_ex1.dat"
+EM31 = REAL / "geonics_em31_sea_ice"
+G858 = REAL / "g858_gradiometer_grid" / "Mag_ex1.dat"
 DATA = Path(__file__).resolve().parent / "data"
 
 
