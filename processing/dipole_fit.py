@@ -623,10 +623,12 @@ def _screen(problem, start, dipole, lower, upper, keep=3):
     return [candidate for _, _, candidate in candidates[:keep]]
 
 
-def _search_starts(
-    kind, flat, data, weights, centre, lower, upper, direction, fixed=(), radius=0.5, keep=2
-):
-    """Starts from the position grid search of :mod:`processing.dipole_search`."""
+def _search_starts(kind, flat, data, weights, centre, lower, upper, direction, fixed=()):
+    """Starts from the position grid search of :mod:`processing.dipole_search`.
+
+    The search spans ±0.5 m around ``centre``: a pick can sit 0.3 m or more off an
+    inclined target. With the location fixed, only depths are searched.
+    """
     from .dipole_search import candidates
 
     located = 0 in fixed
@@ -637,9 +639,9 @@ def _search_starts(
         centre,
         direction=direction,
         weights=weights,
-        radius=0.0 if located else radius,
+        radius=0.0 if located else 0.5,
         depth_bounds=(lower[2], upper[2]),
-        keep=1 if located else keep,
+        keep=1 if located else 2,
     )
     return [np.clip(s, lower, upper) for s in starts]
 
@@ -1334,11 +1336,8 @@ def _search_around(problem, full, dipole, lower, upper):
         lower[base : base + size],
         upper[base : base + size],
         problem.direction,
-        radius=0.5,  # a pick can sit 0.3 m or more off an inclined target
-        keep=2,
     )
-    best = full
-    best_cost = problem.projected_cost(problem.to_projected(np.clip(full, lower, upper)))
+    best, best_cost = full, problem.projected_cost(problem.to_projected(full))
     for candidate in candidates:
         trial = full.copy()
         trial[base : base + size] = candidate

@@ -26,6 +26,8 @@ import numpy as np
 from numba import jit, prange
 from scipy.optimize import least_squares
 
+from .dipole import _MU0_4PI, _NT_PER_TESLA
+
 __all__ = [
     "SEARCH_DEPTHS",
     "axisymmetric",
@@ -38,6 +40,8 @@ __all__ = [
 #: Trial depths (m) of the grid search: steps of about 30 % (the local refinement
 #: that follows settles the depth).
 SEARCH_DEPTHS = tuple(float(d) for d in np.geomspace(0.05, 3.0, 16))
+#: μ0/4π in nT·m³/(A·m²): a unit moment's field scale.
+_NT_PER_M3 = _MU0_4PI * _NT_PER_TESLA
 
 
 def tensor_design(easting, northing, upward, target):
@@ -121,8 +125,7 @@ def mag_design(easting, northing, upward, target, direction):
     distance = np.sqrt(np.einsum("mnk,mnk->mn", r, r))
     unit = r / distance[..., None]
     along = np.einsum("mnk,k->mn", unit, direction)
-    # μ0/4π = 1e-7 T·m/A, in nT
-    scale = 1e-7 * 1e9 / distance**3
+    scale = _NT_PER_M3 / distance**3
     return scale[..., None] * (3.0 * along[..., None] * unit - direction[None, None, :])
 
 
@@ -150,7 +153,7 @@ def _normal_kernel(easting, northing, upward, data, weights, target, direction, 
             else:
                 r = math.sqrt(r2)
                 along = (rx * direction[0] + ry * direction[1] + rz * direction[2]) / r
-                scale = 100.0 * inv3  # μ0/4π in nT·m³/(A·m²)
+                scale = _NT_PER_M3 * inv3
                 row[0] = scale * (3.0 * along * rx / r - direction[0])
                 row[1] = scale * (3.0 * along * ry / r - direction[1])
                 row[2] = scale * (3.0 * along * rz / r - direction[2])
@@ -167,8 +170,12 @@ def _normal_kernel(easting, northing, upward, data, weights, target, direction, 
 _normal_jit = jit(nopython=True, parallel=True, error_model="numpy", cache=True)(_normal_kernel)
 
 
-def _grid_rss(easting, northing, upward, data, weights, target, direction):
-    """Residual sum of squares of the best linear part at every trial position."""
+def _linear_fit(easting, northing, upward, data, weights, target, direction):
+    """Best linear part and its residual sum of squares at every trial position.
+
+    ``direction`` None: the EMI tensor's six entries; else the magnetic moment's
+    three. Returns (coefficients (m, k), rss (m,)).
+    """
     k = 6 if direction is None else 3
     w = np.ones(data.size) if weights is None else np.asarray(weights, float)
     gram = np.zeros((len(target), k, k))
@@ -190,26 +197,8 @@ def _grid_rss(easting, northing, upward, data, weights, target, direction):
     scaled = gram / (norms[:, :, None] * norms[:, None, :]) + 1e-10 * np.eye(k)[None]
     coef = np.linalg.solve(scaled, (rhs / norms)[..., None])[..., 0]
     wd = w * data
-    return np.maximum(float(wd @ wd) - np.einsum("mk,mk->m", coef, rhs / norms), 0.0)
-
-
-def _solve(design, data, weights):
-    """Best tensor entries and residual sum of squares at every trial position."""
-    if weights is not None:
-        design = design * weights[None, :, None]
-        data = data * weights
-    # columns fall off as 1/r⁶: scale them before the normal equations
-    norms = np.sqrt(np.einsum("mnk,mnk->mk", design, design))
-    norms[norms == 0] = 1.0
-    scaled = design / norms[:, None, :]
-    # batched BLAS products: several times faster than the equivalent einsum
-    transposed = scaled.transpose(0, 2, 1)
-    gram = transposed @ scaled
-    gram += 1e-10 * np.eye(design.shape[-1])[None]
-    rhs = transposed @ data
-    coef = np.linalg.solve(gram, rhs[..., None])[..., 0]
-    rss = float(data @ data) - np.einsum("mk,mk->m", coef, rhs)
-    return coef / norms, np.maximum(rss, 0.0)
+    rss = np.maximum(float(wd @ wd) - np.einsum("mk,mk->m", coef, rhs / norms), 0.0)
+    return coef / norms, rss
 
 
 def best_tensor(easting, northing, upward, data, target, weights=None):
@@ -226,7 +215,15 @@ def best_tensor(easting, northing, upward, data, target, weights=None):
     >>> np.round(np.diag(m), 6).tolist(), bool(rss < 1e-9 * (d @ d))
     ([30.0, 5.0, 5.0], True)
     """
-    coef, rss = _solve(tensor_design(easting, northing, upward, [target]), data, weights)
+    coef, rss = _linear_fit(
+        np.asarray(easting, float),
+        np.asarray(northing, float),
+        np.asarray(upward, float),
+        np.asarray(data, float),
+        weights,
+        np.atleast_2d(np.asarray(target, float)),
+        None,
+    )
     return _matrix(coef[0]), float(rss[0])
 
 
@@ -337,7 +334,7 @@ def candidates(
         depths = np.array([0.5 * sum(depth_bounds)])
     ge, gn, gd = np.meshgrid(centre[0] + offsets, centre[1] + offsets, depths, indexing="ij")
     trial = np.column_stack([ge.ravel(), gn.ravel(), gd.ravel()])
-    rss = _grid_rss(
+    _, rss = _linear_fit(
         easting, northing, upward, data, weights, trial, None if kind == "emi" else direction
     )
     order = np.argsort(rss)
