@@ -42,7 +42,7 @@ DEFAULT_SPACING = 0.1
 FIT_RADIUS = 1.0
 #: Picking threshold of :func:`process_survey`, in instrument-noise standard deviations.
 PICK_N_SIGMA = 6.0
-#: Two fits of one channel closer than this (m) are one target (the better-centred is kept).
+#: Two fits of one channel closer than this (m) are one target (the stronger is kept).
 DEDUPE_DISTANCE = 0.3
 #: Depth bounds (m) of the fits; a fit at a bound is dropped (nothing a cart sees).
 FIT_DEPTH_BOUNDS = (0.05, 3.0)
@@ -247,9 +247,14 @@ def _position(fit):
     return fit.parameters["target_easting"], fit.parameters["target_northing"]
 
 
+def _distances(points, fit):
+    """Distances (m) from a fit's position to points (rows of easting, northing)."""
+    return np.hypot(*(np.asarray(points, float) - np.array(_position(fit))).T)
+
+
 def _nearest(points, fit):
     """Index of the point (rows of easting, northing) nearest a fit's position."""
-    return int(np.argmin(np.hypot(*(points - np.array(_position(fit))).T)))
+    return int(np.argmin(_distances(points, fit)))
 
 
 def _keep_strong(fits, east, north, height, noise):
@@ -328,18 +333,14 @@ def _fit_group(
         n,
         np.full(index.size, float(height)),
         data,
-        np.asarray(seeds, float).reshape(-1, 2),
+        seeds,
         max_extra=max_extra,
         seed=seed,
         noise=sd[index] if kind in WEIGHTED_KINDS else None,
         **fit_kwargs,
     )
-    seeds = np.asarray(seeds, float).reshape(-1, 2)
-    inside = [
-        fit
-        for fit in result.dipoles
-        if np.hypot(*(seeds - np.array(_position(fit))).T).min() <= radius
-    ]  # one drifted off to the window's edge fits a neighbour's tail
+    # one drifted off to the window's edge fits a neighbour's tail
+    inside = [fit for fit in result.dipoles if _distances(seeds, fit).min() <= radius]
     return _keep_strong(inside, e, n, height, noise)
 
 
@@ -391,7 +392,7 @@ def _fit_channel(
 
     Returns
     -------
-    (list of DipoleFit, float)
+    (list of DipoleFit, ndarray)
         The fits and the level (per datum) removed on top of ``clean``.
     """
     ok = np.isfinite(east) & np.isfinite(north) & np.isfinite(clean)
@@ -447,19 +448,19 @@ def _peak_signal(fit, height):
     return float(np.max(np.abs(values)))
 
 
-def _dedupe(rows, height, distance=DEDUPE_DISTANCE):
+def _dedupe(fits, height, distance=DEDUPE_DISTANCE):
     """Drop fits within ``distance`` of a stronger fit of the same channel.
 
     Two groups may both fit one target, and a joint fit may put a weak dipole next to
     a strong one to soak up a position-error misfit: the stronger is the target.
+    The kept fits stay in their given order.
     """
-    order = sorted(range(len(rows)), key=lambda k: -_peak_signal(rows[k][1], height))
+    order = sorted(range(len(fits)), key=lambda k: -_peak_signal(fits[k], height))
     kept = []
     for k in order:
-        e0, n0 = _position(rows[k][1])
-        if all(np.hypot(*np.subtract(_position(rows[j][1]), (e0, n0))) > distance for j in kept):
+        if all(_distances([_position(fits[j])], fits[k])[0] > distance for j in kept):
             kept.append(k)
-    return [rows[k] for k in sorted(kept)]
+    return [fits[k] for k in sorted(kept)]
 
 
 def process_survey(
@@ -496,7 +497,7 @@ def process_survey(
     line, from what all fits leave. ``residual_rounds`` times, the residual is gridded and
     picked for targets the fits missed, and their groups refitted. Fits whose
     depth sits at a bound or is unconstrained are dropped, as are fits within
-    :data:`DEDUPE_DISTANCE` of a better-centred one.
+    :data:`DEDUPE_DISTANCE` of a stronger one.
 
     Parameters
     ----------
@@ -621,24 +622,20 @@ def process_survey(
             found = pd.concat([found, more[found.columns.intersection(more.columns)]])
             found = found.reset_index(drop=True)
         picks.append(found)
-        rows = []
-        pe, pn = found.easting.to_numpy(float), found.northing.to_numpy(float)
-        for fit in (f for f in state[0] if _acceptable(f)):
-            fe, fn = _position(fit)
-            to_picks = np.hypot(pe - fe, pn - fn)
-            nearest = int(np.argmin(to_picks))
+        points = found[["easting", "northing"]].to_numpy(float)
+        kept = _dedupe([f for f in state[0] if _acceptable(f)], height)
+        nearest = [_nearest(points, fit) for fit in kept]
+        groups = found.group_id.to_numpy(int)[nearest] if kept else np.zeros(0, int)
+        for fit, pick_index, group in zip(kept, nearest, groups, strict=True):
             meta = {
-                "anomaly_id": int(found.anomaly_id.iloc[nearest]),
-                "group_id": int(found.group_id.iloc[nearest]),
-                "offset": float(to_picks[nearest]),
+                "kind": kind,
+                "channel": channel,
+                "anomaly_id": int(found.anomaly_id.iloc[pick_index]),
+                "group_id": int(group),
+                "offset": float(_distances(points[pick_index : pick_index + 1], fit)[0]),
                 "reliable": bool(fit.coherence >= MIN_COHERENCE and fit.converged),
             }
-            rows.append((meta, fit))
-        rows = _dedupe([(meta, fit, 0) for meta, fit in rows], height)
-        sizes = pd.Series([meta["group_id"] for meta, _, _ in rows]).value_counts()
-        for meta, fit, _ in rows:
-            n_dipoles = int(sizes[meta["group_id"]])
-            fit_rows.append(({"kind": kind, "channel": channel, **meta}, fit, n_dipoles))
+            fit_rows.append((meta, fit, int(np.sum(groups == group))))
     report(1.0, "done")
     anomalies = pd.concat(picks, ignore_index=True) if picks else pd.DataFrame()
     parameters = {
