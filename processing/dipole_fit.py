@@ -723,23 +723,29 @@ def _multistart(problem, starts, lower, upper):
         for alternative in _perpendicular_axes(found, problem.n_dipoles, problem.size):
             run(alternative)
     full = problem.from_projected(best)
-    free_lower, free_upper = lower[problem.free], upper[problem.free]
+    polished = _polish(
+        problem, full[problem.free], lower[problem.free], upper[problem.free], 1e-12, 200
+    )
+    return polished, count
+
+
+def _polish(problem, x, lower, upper, tolerance, max_nfev):
+    """Bounded trust-region least squares over the free parameters, from ``x``."""
     # strictly inside: trf starts from an interior point
-    span = np.where(np.isfinite(free_upper - free_lower), free_upper - free_lower, 1.0)
-    x0 = np.clip(full[problem.free], free_lower + 1e-9 * span, free_upper - 1e-9 * span)
-    polished = least_squares(
+    span = np.where(np.isfinite(upper - lower), upper - lower, 1.0)
+    x0 = np.clip(x, lower + 1e-9 * span, upper - 1e-9 * span)
+    return least_squares(
         problem.residual,
         x0,
         jac=problem.jacobian,
-        bounds=(free_lower, free_upper),
+        bounds=(lower, upper),
         method="trf",
         x_scale="jac",
-        ftol=1e-12,
-        xtol=1e-12,
-        gtol=1e-12,
-        max_nfev=200,
+        ftol=tolerance,
+        xtol=tolerance,
+        gtol=tolerance,
+        max_nfev=max_nfev,
     )
-    return polished, count
 
 
 def _perpendicular_axes(full, n_dipoles, size):
@@ -1637,20 +1643,7 @@ def refine_joint(
             full = candidate
     # then every parameter together, bounded: the projected problem of EMI data is
     # only piecewise smooth (the non-negative amplitudes), the full one is smooth
-    span = np.where(np.isfinite(upper - lower), upper - lower, 1.0)
-    x0 = np.clip(full, lower + 1e-9 * span, upper - 1e-9 * span)
-    polished = least_squares(
-        problem.residual,
-        x0,
-        jac=problem.jacobian,
-        bounds=(lower, upper),
-        method="trf",
-        x_scale="jac",
-        ftol=1e-10,
-        xtol=1e-10,
-        gtol=1e-10,
-        max_nfev=max_nfev,
-    )
+    polished = _polish(problem, full, lower, upper, 1e-10, max_nfev)
     dipoles, _ = _summarise(problem, polished, 1, noise is not None, field_angles)
     return dipoles
 
