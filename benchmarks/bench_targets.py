@@ -1,8 +1,9 @@
 """Issue 5's acceptance measure on held-out-like surveys, as a script (it takes minutes).
 
 Scores the fraction of true targets with an EMI fit and a magnetometer fit within
-0.25 m horizontally and 0.15 m in depth, on simulated cart surveys with 10 targets
-(3 close pairs), several seeds and GPS noise levels, and times each survey.
+0.25 m horizontally and 0.15 m in depth (per channel, and both for one target), on
+simulated cart surveys with 10 targets (3 close pairs), several seeds and GPS noise
+levels, and times each survey.
 
 Run: ``.venv/bin/python benchmarks/bench_targets.py``
 """
@@ -114,27 +115,33 @@ def run(sim, **options):
 def main():
     """Score and time every survey, then print the means."""
     rows = []
-    # seeds 11-14 were used while tuning process_survey; 15-18 were not
+    # seeds 11-14 were tuned on in session 2, 15-18 were looked at in session 3 (fresh
+    # in session 2); 19-22 were not used while changing process_survey
     noise = (1e-6, 1e-4, 1e-3, 1e-5)
-    for seed, sigma2 in zip(range(11, 19), noise * 2, strict=True):
+    for seed, sigma2 in zip(range(11, 23), noise * 3, strict=True):
         sim = held_out_survey(seed, sigma2)
         t0 = time.perf_counter()
         result = run(sim)
+        emi, mag = hits(result, sim.targets, "emi"), hits(result, sim.targets, "mag")
         rows.append(
             {
                 "seed": seed,
                 "sigma2": sigma2,
-                "emi": hits(result, sim.targets, "emi").mean(),
-                "mag": hits(result, sim.targets, "mag").mean(),
+                "emi": emi.mean(),
+                "mag": mag.mean(),
+                "both": (emi & mag).mean(),
                 "seconds": time.perf_counter() - t0,
             }
         )
         print(rows[-1], flush=True)
     table = pd.DataFrame(rows)
     print(table.to_string(index=False))
-    for label, part in (("tuning seeds 11-14", table[:4]), ("fresh seeds 15-18", table[4:])):
-        print(f"{label}: mean EMI {part.emi.mean():.2f}, mean mag {part.mag.mean():.2f}")
-    print(f"all: mean EMI {table.emi.mean():.2f}, mean mag {table.mag.mean():.2f} (goal 0.80 each)")
+    parts = (("seeds 11-14", table[:4]), ("seeds 15-18", table[4:8]), ("fresh 19-22", table[8:]))
+    for label, part in (*parts, ("all", table)):
+        print(
+            f"{label}: EMI {part.emi.mean():.2f}, mag {part.mag.mean():.2f}, "
+            f"both {part.both.mean():.2f} (goal 0.80)"
+        )
 
 
 if __name__ == "__main__":

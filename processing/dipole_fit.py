@@ -14,6 +14,7 @@ metres, depth downward, angles in degrees in every public function.
 
 from __future__ import annotations
 
+import itertools
 import math
 from dataclasses import dataclass, field
 
@@ -1354,6 +1355,51 @@ def _search_around(problem, full, dipole, lower, upper):
     return best
 
 
+def _joint_start(problem, full, lower, upper):
+    """``full`` with every dipole placed by the joint position search, if that is better.
+
+    :func:`processing.dipole_search.joint_positions` moves the dipoles over position
+    grids with all their linear parts solved jointly; for EMI every combination of
+    the dipoles' axial and plate-like tensor readings is then tried (the best by
+    projected cost is kept).
+    """
+    from .dipole_search import _matrix, axisymmetric, joint_positions
+
+    size, count = problem.size, problem.n_dipoles
+    full = np.clip(full, lower, upper)
+    found, coef, _ = joint_positions(
+        problem.kind,
+        *problem.flat,
+        problem.data,
+        full.reshape(count, size)[:, :3],
+        direction=problem.direction,
+        weights=problem.weights,
+        depth_bounds=(lower[2], upper[2]),
+    )
+    if problem.kind == "emi":
+        readings = [axisymmetric(_matrix(c)) for c in coef]
+        # 2^k combinations for small groups, else all axial and all plate-like
+        combos = (
+            itertools.product((0, 1), repeat=count) if count <= 3 else ((0,) * count, (1,) * count)
+        )
+        starts = []
+        for combo in combos:
+            parts = []
+            for d, c in enumerate(combo):
+                m1, m2, theta, phi = readings[d][c]
+                parts.append([*found[d], max(m1, 1e-6), max(m2, 1e-6), theta, phi])
+            starts.append(np.concatenate(parts))
+    else:
+        starts = [np.column_stack([found, coef]).ravel()]
+    best, best_cost = full, problem.projected_cost(problem.to_projected(full))
+    for start in starts:
+        trial = np.clip(start, lower, upper)
+        cost = problem.projected_cost(problem.to_projected(trial))
+        if np.isfinite(cost) and cost < best_cost:
+            best, best_cost = trial, cost
+    return best
+
+
 def _seeded_start(kind, flat, data, seeds, lower1, upper1):
     """One dipole per seed (easting, northing): depth and strike from the nearest datum."""
     size = len(_NAMES[kind])
@@ -1552,6 +1598,7 @@ def refine_joint(
     bounds=None,
     noise=None,
     max_nfev=100,
+    search=False,
 ):
     """Refine many dipoles jointly over all their data, starting from separate fits.
 
@@ -1575,6 +1622,12 @@ def refine_joint(
         As in :func:`fit_emi`.
     max_nfev : int
         Most evaluations of each stage.
+    search : bool
+        Also start from the joint position search of
+        :func:`processing.dipole_search.joint_positions` (all dipoles' positions on
+        grids, their linear parts solved jointly) and keep the better fit: a close
+        pair fitted one at a time often ends with the stronger target's dipole
+        between the two and the weaker one off to the side.
 
     Returns
     -------
@@ -1618,6 +1671,11 @@ def refine_joint(
         ]
     )
     problem = _Problem(kind, flat, data, weights, direction, count, {})
+    if search and count > 1:
+        start = np.clip(start, lower, upper)
+        found = _joint_start(problem, start, lower, upper)
+        result, n_run = _multistart(problem, [start, found], lower, upper)
+        return _summarise(problem, result, n_run, noise is not None, field_angles)[0]
     stage = least_squares(
         problem.projected_residual,
         problem.to_projected(start),

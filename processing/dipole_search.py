@@ -33,6 +33,7 @@ __all__ = [
     "axisymmetric",
     "best_tensor",
     "candidates",
+    "joint_positions",
     "mag_design",
     "tensor_design",
 ]
@@ -42,6 +43,8 @@ __all__ = [
 SEARCH_DEPTHS = tuple(float(d) for d in np.geomspace(0.05, 3.0, 16))
 #: μ0/4π in nT·m³/(A·m²): a unit moment's field scale.
 _NT_PER_M3 = _MU0_4PI * _NT_PER_TESLA
+#: Distinct best cells of :func:`joint_positions`' pair grid that are refined.
+PAIR_STARTS = 6
 
 
 def tensor_design(easting, northing, upward, target):
@@ -129,13 +132,18 @@ def mag_design(easting, northing, upward, target, direction):
     return scale[..., None] * (3.0 * along[..., None] * unit - direction[None, None, :])
 
 
-def _normal_kernel(easting, northing, upward, data, weights, target, direction, gram, rhs):
+def _normal_kernel(
+    easting, northing, upward, data, weights, target, direction, held, gram, rhs, cross
+):
     """Normal equations of the linear part at every trial position, without the design.
 
     ``direction`` of length 3 selects the magnetic columns; of length 0, the EMI
-    tensor's six. Writes ``gram`` (m, k, k) and ``rhs`` (m, k).
+    tensor's six. Writes ``gram`` (m, k, k) and ``rhs`` (m, k), and ``cross``
+    (m, k, q): the weighted products with ``held`` (n, q), the design columns of
+    dipoles solved jointly with the trial one.
     """
     k = rhs.shape[1]
+    q = held.shape[1]
     for t in prange(target.shape[0]):
         row = np.empty(k)
         for i in range(easting.size):
@@ -160,6 +168,8 @@ def _normal_kernel(easting, northing, upward, data, weights, target, direction, 
             w = weights[i] * weights[i]
             for a in range(k):
                 rhs[t, a] += w * row[a] * data[i]
+                for b in range(q):
+                    cross[t, a, b] += w * row[a] * held[i, b]
                 for b in range(a, k):
                     gram[t, a, b] += w * row[a] * row[b]
         for a in range(k):
@@ -170,16 +180,36 @@ def _normal_kernel(easting, northing, upward, data, weights, target, direction, 
 _normal_jit = jit(nopython=True, parallel=True, error_model="numpy", cache=True)(_normal_kernel)
 
 
-def _linear_fit(easting, northing, upward, data, weights, target, direction):
+def _scaled_solve(gram, rhs):
+    """Batched least-squares coefficients from normal equations, columns scaled first.
+
+    ``gram`` (m, k, k), ``rhs`` (m, k). Returns (coefficients (m, k), explained (m,)),
+    with ``explained`` the drop in the residual sum of squares.
+    """
+    k = rhs.shape[-1]
+    norms = np.sqrt(np.einsum("mkk->mk", gram))
+    norms[norms == 0] = 1.0
+    scaled = gram / (norms[:, :, None] * norms[:, None, :]) + 1e-10 * np.eye(k)[None]
+    coef = np.linalg.solve(scaled, (rhs / norms)[..., None])[..., 0]
+    return coef / norms, np.einsum("mk,mk->m", coef, rhs / norms)
+
+
+def _linear_fit(easting, northing, upward, data, weights, target, direction, held=None):
     """Best linear part and its residual sum of squares at every trial position.
 
     ``direction`` None: the EMI tensor's six entries; else the magnetic moment's
-    three. Returns (coefficients (m, k), rss (m,)).
+    three. ``held`` (n, q), optional: design columns of other dipoles, solved
+    jointly at every trial position. Returns (coefficients (m, k + q), rss (m,)).
     """
     k = 6 if direction is None else 3
     w = np.ones(data.size) if weights is None else np.asarray(weights, float)
-    gram = np.zeros((len(target), k, k))
-    rhs = np.zeros((len(target), k))
+    held = np.zeros((data.size, 0)) if held is None else np.ascontiguousarray(held, float)
+    q = held.shape[1]
+    m = len(target)
+    gram = np.zeros((m, k + q, k + q))
+    rhs = np.zeros((m, k + q))
+    cross = np.zeros((m, k, q))
+    inner = np.zeros((m, k, k))
     _normal_jit(
         easting,
         northing,
@@ -188,17 +218,21 @@ def _linear_fit(easting, northing, upward, data, weights, target, direction):
         w,
         np.ascontiguousarray(target, float),
         np.zeros(0) if direction is None else np.asarray(direction, float),
-        gram,
-        rhs,
+        held,
+        inner,
+        rhs[:, :k],
+        cross,
     )
-    # columns fall off as 1/r⁶ (1/r³): scale them before solving
-    norms = np.sqrt(np.einsum("mkk->mk", gram))
-    norms[norms == 0] = 1.0
-    scaled = gram / (norms[:, :, None] * norms[:, None, :]) + 1e-10 * np.eye(k)[None]
-    coef = np.linalg.solve(scaled, (rhs / norms)[..., None])[..., 0]
+    gram[:, :k, :k] = inner
+    if q:
+        weighted = held * (w * w)[:, None]
+        gram[:, :k, k:] = cross
+        gram[:, k:, :k] = cross.transpose(0, 2, 1)
+        gram[:, k:, k:] = held.T @ weighted
+        rhs[:, k:] = weighted.T @ data
+    coef, drop = _scaled_solve(gram, rhs)
     wd = w * data
-    rss = np.maximum(float(wd @ wd) - np.einsum("mk,mk->m", coef, rhs / norms), 0.0)
-    return coef / norms, rss
+    return coef, np.maximum(float(wd @ wd) - drop, 0.0)
 
 
 def best_tensor(easting, northing, upward, data, target, weights=None):
@@ -370,3 +404,269 @@ def candidates(
         for m1, m2, theta, phi in axisymmetric(_matrix(coef)):
             out.append(np.array([*target, max(m1, 1e-6), max(m2, 1e-6), theta, phi]))
     return out
+
+
+def _pair_drop_kernel(gram_i, rhs_i, gram_j, rhs_j, pair, out):
+    """Drop in the residual sum of squares for every pair of trial positions.
+
+    ``gram_i`` (mi, p, p), ``rhs_i`` (mi, p), likewise for j, ``pair`` (mi, mj, p, p)
+    the cross grams; writes ``out`` (mi, mj): rhsᵀ G⁻¹ rhs of the joint 2p × 2p
+    normal equations (columns scaled to unit diagonal, a Cholesky solve), or -inf
+    where they are singular.
+    """
+    mi, mj, p = pair.shape[0], pair.shape[1], pair.shape[2]
+    size = 2 * p
+    for a in prange(mi):
+        g = np.empty((size, size))
+        r = np.empty(size)
+        scale = np.empty(size)
+        for b in range(mj):
+            for u in range(p):
+                r[u] = rhs_i[a, u]
+                r[p + u] = rhs_j[b, u]
+                for v in range(p):
+                    g[u, v] = gram_i[a, u, v]
+                    g[p + u, p + v] = gram_j[b, u, v]
+                    g[u, p + v] = pair[a, b, u, v]
+                    g[p + v, u] = pair[a, b, u, v]
+            for u in range(size):
+                scale[u] = math.sqrt(g[u, u]) if g[u, u] > 0 else 1.0
+            for u in range(size):
+                r[u] /= scale[u]
+                for v in range(size):
+                    g[u, v] /= scale[u] * scale[v]
+                g[u, u] += 1e-10
+            ok = True
+            for u in range(size):  # Cholesky, lower triangle in place
+                total = g[u, u]
+                for t in range(u):
+                    total -= g[u, t] * g[u, t]
+                if total <= 0.0:
+                    ok = False
+                    break
+                g[u, u] = math.sqrt(total)
+                for v in range(u + 1, size):
+                    total = g[v, u]
+                    for t in range(u):
+                        total -= g[v, t] * g[u, t]
+                    g[v, u] = total / g[u, u]
+            if not ok:
+                out[a, b] = -np.inf
+                continue
+            drop = 0.0  # |L⁻¹ r|²
+            for u in range(size):
+                total = r[u]
+                for t in range(u):
+                    total -= g[u, t] * r[t]
+                r[u] = total / g[u, u]
+                drop += r[u] * r[u]
+            out[a, b] = drop
+
+
+_pair_drop_jit = jit(nopython=True, parallel=True, error_model="numpy", cache=True)(
+    _pair_drop_kernel
+)
+
+
+def joint_positions(
+    kind,
+    easting,
+    northing,
+    upward,
+    data,
+    positions,
+    *,
+    direction=None,
+    weights=None,
+    radius=0.5,
+    step=0.125,
+    depth_bounds=(0.01, 10.0),
+    rounds=4,
+):
+    """Positions of several dipoles together, every linear part solved jointly at each trial.
+
+    Three stages, each keeping the best residual so far:
+
+    1. every pair of dipoles on a coarse grid (twice ``step``, every other depth of
+       :data:`SEARCH_DEPTHS`) around where they are, all combinations at once (a
+       compiled 2p × 2p solve each, the other dipoles projected out); the
+       :data:`PAIR_STARTS` best distinct cells are refined by Levenberg-Marquardt.
+       One at a time stalls when both start off: the first moves to fit both.
+    2. coordinate descent: each dipole in turn moves to the best position on the
+       fine grid (``radius``, ``step``) with the others' linear parts re-solved
+       with it. Holding their amplitudes instead lets a strong neighbour's error
+       steer a weak one into a false minimum.
+    3. Levenberg-Marquardt over all positions (variable projection).
+
+    Parameters
+    ----------
+    kind : {"emi", "mag"}
+    easting, northing, upward, data : ndarray
+        Sensor positions (m) and readings (mV or nT), shape (n,).
+    positions : array_like
+        Shape (k, 3): starting (easting, northing, depth) of each dipole (m).
+    direction, weights, radius, step, depth_bounds
+        As in :func:`candidates`.
+    rounds : int
+        Most sweeps over the dipoles (fewer when a sweep moves none).
+
+    Returns
+    -------
+    (ndarray, ndarray, float)
+        Positions (k, 3), linear parts (k, 6) tensor entries ``Mxx, Myy, Mzz, Mxy,
+        Mxz, Myz`` for EMI or (k, 3) moments for magnetics, and the residual sum of
+        squares (weighted).
+
+    Examples
+    --------
+    Two EMI targets 0.6 m apart, started from one pick each 0.3 m off:
+
+    >>> from processing.dipole import emi_response
+    >>> e, n = np.meshgrid(np.linspace(-1.5, 1.5, 7), np.linspace(-1.5, 1.5, 61))
+    >>> e, n = e.ravel(), n.ravel(); up = np.full(e.size, 0.4)
+    >>> one = dict(m1=4.0, m2=30.0, inclination=60.0, azimuth=20.0)
+    >>> d = (emi_response(e, n, up, target_easting=-0.3, target_northing=0.1, depth=0.5, **one)
+    ...      + emi_response(e, n, up, target_easting=0.3, target_northing=0.0, depth=0.8, **one))
+    >>> found, _, _ = joint_positions("emi", e, n, up, d, [(-0.5, 0.3, 0.4), (0.1, 0.2, 0.5)])
+    >>> np.round(found, 3).tolist()
+    [[-0.3, 0.1, 0.5], [0.3, 0.0, 0.8]]
+    """
+    start = np.atleast_2d(np.asarray(positions, float))
+    k = start.shape[0]
+    p = 6 if kind == "emi" else 3
+    w = np.ones(data.size) if weights is None else np.asarray(weights, float)
+    wd = w * data
+    low, high = depth_bounds
+
+    def design_of(target):
+        if kind == "emi":
+            return tensor_design(easting, northing, upward, target)
+        return mag_design(easting, northing, upward, target, direction)
+
+    all_depths = np.array([d for d in SEARCH_DEPTHS if low <= d <= high])
+    if all_depths.size == 0:
+        all_depths = np.array([0.5 * (low + high)])
+    current = start.copy()
+    current[:, 2] = np.clip(current[:, 2], low, high)
+
+    def trial_positions(centre, spacing, depths):
+        """Trial positions around ``centre``, it first: a search never makes the fit worse."""
+        e0, n0, z0 = centre
+        offsets = np.arange(-radius, radius + 0.5 * spacing, spacing)
+        ge, gn, gd = np.meshgrid(e0 + offsets, n0 + offsets, depths, indexing="ij")
+        return np.vstack([[e0, n0, z0], np.column_stack([ge.ravel(), gn.ravel(), gd.ravel()])])
+
+    def trial_set(centre, spacing, depths):
+        """Trial positions and their weighted designs (m, n, p)."""
+        trial = trial_positions(centre, spacing, depths)
+        return trial, design_of(trial) * w[None, :, None]
+
+    def held_basis(moving):
+        """Orthonormal basis of the held dipoles' weighted design columns (n, q)."""
+        rest = [j for j in range(k) if j not in moving]
+        if not rest:
+            return np.zeros((data.size, 0))
+        held = np.hstack([design_of(current[j][None])[0] * w[:, None] for j in rest])
+        return np.linalg.qr(held)[0]
+
+    def off(a, basis):
+        """Designs (m, n, p) projected off the held columns: their fit is solved jointly."""
+        if not basis.shape[1]:
+            return a
+        m = a.shape[0]
+        columns = a.transpose(1, 0, 2).reshape(data.size, -1)
+        columns = columns - basis @ (basis.T @ columns)
+        return columns.reshape(data.size, m, p).transpose(1, 0, 2)
+
+    log_low, log_high = math.log(low), math.log(high)
+
+    def targets_of(u):
+        u = u.reshape(k, 3)
+        return np.column_stack([u[:, 0], u[:, 1], np.exp(np.clip(u[:, 2], log_low, log_high))])
+
+    def linear(targets):
+        design = np.hstack([design_of(t[None])[0] for t in targets])
+        return design, np.linalg.lstsq(design * w[:, None], wd, rcond=None)[0]
+
+    def residual(u):
+        design, coef = linear(targets_of(u))
+        return (design @ coef - data) * w
+
+    def refine(positions):
+        """Levenberg-Marquardt over every position (linear parts solved): (positions, rss)."""
+        u0 = np.column_stack([positions[:, :2], np.log(positions[:, 2])]).ravel()
+        r0 = residual(u0)
+        result = least_squares(
+            residual, u0, method="lm", x_scale=np.tile([0.1, 0.1, 0.2], k), max_nfev=20 * k
+        )
+        if not float(result.fun @ result.fun) < float(r0 @ r0):  # it wandered: keep the start
+            return positions.copy(), float(r0 @ r0)
+        return targets_of(result.x), float(result.fun @ result.fun)
+
+    best, best_rss = refine(current)
+    current = best.copy()
+    if k >= 2:
+        # every pair jointly on a coarse grid: one at a time stalls when both start
+        # off (the first moves to fit both). The grid is too coarse to rank nearby
+        # positions (a 1/r⁶ misfit is steep), so the best few distinct cells are refined.
+        coarse = 2 * step
+        for i in range(k):
+            for j in range(i + 1, k):
+                basis = held_basis((i, j))
+                rest = wd - basis @ (basis.T @ wd)
+                ti, ai = trial_set(current[i], coarse, all_depths[::2])
+                tj, aj = trial_set(current[j], coarse, all_depths[::2])
+                ai, aj = off(ai, basis), off(aj, basis)
+                mi, mj = len(ti), len(tj)
+                pair = ai.transpose(0, 2, 1).reshape(mi * p, -1) @ aj.transpose(1, 0, 2).reshape(
+                    -1, mj * p
+                )
+                drop = np.empty((mi, mj))
+                _pair_drop_jit(
+                    np.matmul(ai.transpose(0, 2, 1), ai),
+                    ai.transpose(0, 2, 1) @ rest,
+                    np.matmul(aj.transpose(0, 2, 1), aj),
+                    aj.transpose(0, 2, 1) @ rest,
+                    np.ascontiguousarray(pair.reshape(mi, p, mj, p).transpose(0, 2, 1, 3)),
+                    drop,
+                )
+                chosen = []
+                for index in np.argsort(drop.ravel())[::-1][:500]:
+                    a, b = divmod(int(index), mj)
+                    if not np.isfinite(drop[a, b]):
+                        break
+                    if all(
+                        max(np.hypot(*(ti[a, :2] - ti[c, :2])), np.hypot(*(tj[b, :2] - tj[d, :2])))
+                        > 1.5 * coarse
+                        or abs(math.log(ti[a, 2] / ti[c, 2])) + abs(math.log(tj[b, 2] / tj[d, 2]))
+                        > 0.8
+                        for c, d in chosen
+                    ):
+                        chosen.append((a, b))
+                    if len(chosen) == PAIR_STARTS:
+                        break
+                for a, b in chosen:
+                    trial = current.copy()
+                    trial[i], trial[j] = ti[a], tj[b]
+                    found, rss = refine(trial)
+                    if rss < best_rss:
+                        best, best_rss = found, rss
+                current = best.copy()
+    for _ in range(rounds if k > 1 else 1):
+        moved = False
+        for i in range(k):
+            trial = trial_positions(current[i], step, all_depths)
+            rest = [j for j in range(k) if j != i]
+            held = np.hstack([design_of(current[j][None])[0] for j in rest]) if rest else None
+            rss = _linear_fit(easting, northing, upward, data, weights, trial, direction, held)[1]
+            best_index = int(np.argmin(np.where(np.isfinite(rss), rss, np.inf)))
+            if rss[best_index] < rss[0] * (1 - 1e-12):
+                moved = True
+                current[i] = trial[best_index]
+        if not moved:
+            break
+    found, rss = refine(current)
+    if rss > best_rss:
+        found, rss = best, best_rss
+    coef = linear(found)[1].reshape(k, p)
+    return found, coef, rss

@@ -71,6 +71,14 @@ SWEEPS = 2
 #: Picks closer than this many fit radii are fitted jointly (a group); farther ones
 #: only through the sweeps, which keeps each joint fit small.
 GROUP_DISTANCE = 1.2
+#: Fits closer than this (m) are refitted together by the joint position search.
+CLOSE_DISTANCE = 1.2
+#: Most fits refitted together that way.
+CLOSE_MAX = 3
+#: Channel kinds whose close fits are refitted so. Magnetic groups keep their fits:
+#: there the refit lowered benchmarks/bench_targets.py's score (0.91 to 0.81), since
+#: a 1/r³ anomaly's extra dipoles (lobes, tails) pair with the true ones.
+REFINE_KINDS = ("emi",)
 #: Each dipole's model is evaluated this far (m) from it when removed from other
 #: groups' data: a 1 m deep EMI target still gives a quarter of its peak 1.5 m away.
 MODEL_REACH = 4.0
@@ -440,6 +448,48 @@ def _fit_channel(
     return [f for group in fits.values() for f in group], level
 
 
+def _refine_close(kind, east, north, height, clean, level, fits, *, radius, sd, fit_kwargs):
+    """Refit fits closer than :data:`CLOSE_DISTANCE` together, with the joint position search.
+
+    A close pair fitted within its group often ends with the stronger target's
+    dipole between the two and the weaker one off to the side; the search of
+    :func:`processing.dipole_fit.refine_joint` (``search=True``) moves both over
+    position grids with their linear parts solved jointly. Chains of more than
+    :data:`CLOSE_MAX` fits are left as they are (the search grows as their square).
+    """
+    from .dipole_fit import refine_joint
+
+    if len(fits) < 2:
+        return list(fits)
+    ok = np.isfinite(east) & np.isfinite(north) & np.isfinite(clean)
+    points = np.array([_position(f) for f in fits])
+    labels = _groups(points[:, 0], points[:, 1], 0.5 * CLOSE_DISTANCE)
+    out = list(fits)
+    for g in np.unique(labels):
+        members = np.flatnonzero(labels == g)
+        if not 2 <= members.size <= CLOSE_MAX:
+            continue
+        index = _window(east, north, ok, points[members], radius)
+        if index.size < 30:
+            continue
+        others = [f for j, f in enumerate(fits) if j not in members]
+        data = clean[index] - level[index] - _model_near(others, east, north, height, index)
+        refined = refine_joint(
+            kind,
+            east[index],
+            north[index],
+            np.full(index.size, float(height)),
+            data,
+            [fits[j] for j in members],
+            noise=sd[index] if kind in WEIGHTED_KINDS else None,
+            search=True,
+            **fit_kwargs,
+        )
+        for j, fit in zip(members, refined, strict=True):
+            out[j] = fit
+    return out
+
+
 def _peak_signal(fit, height):
     """Largest |predicted datum| (mV or nT) within half a metre of the fit's position."""
     e0, n0 = _position(fit)
@@ -624,6 +674,20 @@ def process_survey(
         picks.append(found)
         points = found[["easting", "northing"]].to_numpy(float)
         kept = _dedupe([f for f in state[0] if _acceptable(f)], height)
+        if kind in REFINE_KINDS:
+            kept = _refine_close(
+                kind,
+                east,
+                north,
+                height,
+                clean,
+                state[1],
+                kept,
+                radius=radius,
+                sd=sd,
+                fit_kwargs=fit_kwargs,
+            )
+            kept = [f for f in kept if _acceptable(f)]
         nearest = [_nearest(points, fit) for fit in kept]
         groups = found.group_id.to_numpy(int)[nearest] if kept else np.zeros(0, int)
         for fit, pick_index, group in zip(kept, nearest, groups, strict=True):

@@ -2,18 +2,19 @@
 
 References: the forward models of processing.dipole (the design matrices must
 reproduce them exactly), eigen-decomposition of a known tensor, and recovery of
-random noise-free targets, whose global minimum is the truth.
+random noise-free targets and close pairs, whose global minimum is the truth.
 """
 
 import numpy as np
 import pytest
 
 from processing.dipole import _field_direction, emi_response, mag_anomaly
-from processing.dipole_fit import fit_emi, fit_mag
+from processing.dipole_fit import fit_emi, fit_mag, refine_joint
 from processing.dipole_search import (
     axisymmetric,
     best_tensor,
     candidates,
+    joint_positions,
     mag_design,
     tensor_design,
 )
@@ -144,3 +145,128 @@ def test_magnetic_fit_of_a_random_moment():
         fit = fit_mag(e, n, 0.3, data, field_inclination=FIELD[0], field_declination=FIELD[1])
         for name, value in truth.items():
             assert fit.parameters[name] == pytest.approx(value, abs=1e-3), name
+
+
+def close_pairs(count, seed=5):
+    """Pairs of UXO-like EMI targets 0.6-0.9 m apart around the origin, at different depths."""
+    rng = np.random.default_rng(seed)
+    for first, second in zip(
+        random_emi_targets(count, seed, offset=0.1),
+        random_emi_targets(count, seed + 1, 0.1),
+        strict=True,
+    ):
+        gap, angle = rng.uniform(0.6, 0.9), rng.uniform(0, 2 * np.pi)
+        first["target_easting"] -= 0.5 * gap * np.cos(angle)
+        first["target_northing"] -= 0.5 * gap * np.sin(angle)
+        second["target_easting"] += 0.5 * gap * np.cos(angle)
+        second["target_northing"] += 0.5 * gap * np.sin(angle)
+        yield first, second
+
+
+def test_joint_positions_find_close_pairs_from_offset_starts():
+    # Noise-free, so the global minimum is the truth (residual zero); the starts are
+    # 0.3 m off at a wrong depth, where one-at-a-time placement stalls between the two.
+    e, n = cart_patch()
+    up = np.full(e.size, 0.4)
+    rng = np.random.default_rng(9)
+    for first, second in close_pairs(6):
+        data = emi_response(e, n, up, **first) + emi_response(e, n, up, **second)
+        truth = np.array(
+            [[t["target_easting"], t["target_northing"], t["depth"]] for t in (first, second)]
+        )
+        start = truth + np.column_stack([rng.normal(0, 0.2, (2, 2)), [0.0, 0.0]])
+        start[:, 2] = 0.5
+        found, tensors, rss = joint_positions("emi", e, n, up, data, start, depth_bounds=(0.05, 3))
+        order = np.argsort(found[:, 0])  # which dipole took which target is free
+        np.testing.assert_allclose(found[order], truth[np.argsort(truth[:, 0])], atol=0.01)
+        assert rss < 1e-6 * float(data @ data)
+        rank = np.argsort(np.argsort(truth[:, 0]))
+        for t, tensor in zip((first, second), tensors[order][rank], strict=True):
+            m1, m2 = axisymmetric(
+                np.array(
+                    [
+                        [tensor[0], tensor[3], tensor[4]],
+                        [tensor[3], tensor[1], tensor[5]],
+                        [tensor[4], tensor[5], tensor[2]],
+                    ]
+                )
+            )[0][:2]
+            assert (m1, m2) == pytest.approx((t["m1"], t["m2"]), rel=0.02)
+
+
+def test_joint_positions_of_a_magnetic_pair_match_the_truth():
+    e, n = cart_patch()
+    up = np.full(e.size, 0.3)
+    direction = _field_direction(*FIELD)
+    moments = [(0.3, -0.2, 0.5), (-0.4, 0.1, 0.2)]
+    truth = np.array([[-0.35, 0.1, 0.5], [0.35, -0.15, 0.8]])
+    data = sum(
+        mag_anomaly(
+            e,
+            n,
+            up,
+            target_easting=t[0],
+            target_northing=t[1],
+            depth=t[2],
+            moment=m,
+            field_inclination=FIELD[0],
+            field_declination=FIELD[1],
+        )
+        for t, m in zip(truth, moments, strict=True)
+    )
+    start = truth + [[0.25, -0.2, -0.2], [-0.2, 0.25, -0.4]]
+    found, found_moments, _ = joint_positions(
+        "mag", e, n, up, data, start, direction=direction, depth_bounds=(0.05, 3)
+    )
+    order = np.argsort(found[:, 0])  # truth is sorted by easting
+    np.testing.assert_allclose(found[order], truth, atol=0.01)
+    np.testing.assert_allclose(found_moments[order], moments, atol=0.01)
+
+
+def test_refine_joint_search_recovers_a_pair_a_local_refinement_cannot():
+    # The start a one-at-a-time fit leaves: the strong target's dipole between the
+    # two, the weak one off to the side. Locally refined it stays wrong; with the
+    # joint position search both targets are found.
+    e, n = cart_patch()
+    up = np.full(e.size, 0.4)
+    strong = dict(
+        target_easting=-0.3,
+        target_northing=0.0,
+        depth=0.45,
+        m1=8.0,
+        m2=60.0,
+        inclination=80.0,
+        azimuth=30.0,
+    )
+    weak = dict(
+        target_easting=0.4,
+        target_northing=0.1,
+        depth=0.8,
+        m1=4.0,
+        m2=30.0,
+        inclination=40.0,
+        azimuth=120.0,
+    )
+    data = emi_response(e, n, up, **strong) + emi_response(e, n, up, **weak)
+    middle = dict(strong, target_easting=0.0, target_northing=0.05, depth=0.55)
+    side = dict(weak, target_easting=0.9, target_northing=-0.5, depth=0.3)
+    starts = [fit_emi(e, n, up, emi_response(e, n, up, **d), n_starts=1) for d in (middle, side)]
+    local = refine_joint("emi", e, n, up, data, starts)
+    searched = refine_joint("emi", e, n, up, data, starts, search=True)
+
+    def error(fits):
+        return max(
+            min(
+                np.hypot(
+                    f.parameters["target_easting"] - t["target_easting"],
+                    f.parameters["target_northing"] - t["target_northing"],
+                )
+                + abs(f.parameters["depth"] - t["depth"])
+                for f in fits
+            )
+            for t in (strong, weak)
+        )
+
+    assert error(local) > 0.1
+    assert error(searched) < 0.01
+    assert searched[0].misfit < 1e-3 * local[0].misfit

@@ -160,8 +160,6 @@ def test_close_pair_and_deep_neighbour_are_each_fitted():
     )
     result = run(sim)
     assert hits(result, sim.targets, "mag").all()
-    emi = hits(result, sim.targets, "emi")
-    assert emi[0] and emi[2]
-    # Known limitation: the weaker member of the EMI pair is found (a fit within
-    # 0.5 m) but not always within the 0.25 m / 0.15 m tolerance.
-    assert hits(result, sim.targets, "emi", horizontal=0.5, vertical=0.3)[1]
+    # the weaker member of the EMI pair needs the joint position search of the
+    # close fits (within the group it ends 0.3-0.5 m off)
+    assert hits(result, sim.targets, "emi").all()
