@@ -16,6 +16,9 @@ by its eigenvectors, lands the nonlinear fit in the global basin: searching the
 axis angles directly does not, because where ``m2 ≈ m1`` the cost is flat in the
 angles and a local solver stalls on a sphere-like or plate-like false minimum
 (the standard remedy in UXO EMI inversion, e.g. Pasion & Oldenburg's tensor fits).
+
+:func:`joint_positions` does the same for several dipoles at once (close pairs):
+positions on grids, every dipole's linear part solved jointly at each trial.
 """
 
 from __future__ import annotations

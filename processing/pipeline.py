@@ -16,6 +16,8 @@ from .gridding import Grid
 from .targets import background_level
 
 __all__ = [
+    "CLOSE_DISTANCE",
+    "CLOSE_MAX",
     "DEDUPE_DISTANCE",
     "DEFAULT_SPACING",
     "FIT_RADIUS",
@@ -26,6 +28,7 @@ __all__ = [
     "MIN_SIGNAL",
     "PICK_N_SIGMA",
     "POSITION_ERROR",
+    "REFINE_KINDS",
     "WEIGHTED_KINDS",
     "ProcessResult",
     "SWEEPS",
@@ -547,7 +550,9 @@ def process_survey(
     line, from what all fits leave. ``residual_rounds`` times, the residual is gridded and
     picked for targets the fits missed, and their groups refitted. Fits whose
     depth sits at a bound or is unconstrained are dropped, as are fits within
-    :data:`DEDUPE_DISTANCE` of a stronger one.
+    :data:`DEDUPE_DISTANCE` of a stronger one. Last, EMI fits closer than
+    :data:`CLOSE_DISTANCE` are refitted together from a joint position search
+    (:func:`processing.dipole_fit.refine_joint` with ``search=True``).
 
     Parameters
     ----------
