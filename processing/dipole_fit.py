@@ -43,6 +43,7 @@ __all__ = [
     "KINDS",
     "DipoleFit",
     "MultiDipoleFit",
+    "cancelling",
     "fit_emi",
     "fit_emi_grid",
     "fit_mag",
@@ -66,6 +67,9 @@ DEPTH_BOUNDS = (0.01, 10.0)
 _LOG_DEPTH = (math.log(1e-3), math.log(1e3))
 _AMPLITUDES = {"emi": (3, 4), "mag": (3, 4, 5)}
 _ANGLES = {"emi": (5, 6), "mag": ()}
+#: A dipole of :func:`fit_seeded` predicting more than this many times the largest
+#: |datum| is one of a cancelling pair; a model holding one is never preferred.
+CANCELLING_RATIO = 3.0
 
 
 # --------------------------------------------------------------------------------------
@@ -1400,6 +1404,32 @@ def _joint_start(problem, full, lower, upper):
     return best
 
 
+def cancelling(fits, easting, northing, upward, data):
+    """Whether some fit predicts far more than the data hold: one of a cancelling pair.
+
+    Two close magnetic dipoles with large opposite moments fit a residual's
+    gradient (position error, a non-dipolar target) better than any single one,
+    and each alone is unphysical: it predicts more than :data:`CANCELLING_RATIO`
+    times the largest |datum|. EMI dipoles cannot cancel (non-negative
+    polarisabilities).
+
+    Parameters
+    ----------
+    fits : sequence of DipoleFit
+    easting, northing, upward, data : ndarray
+        The fitted data (m; mV or nT).
+
+    Returns
+    -------
+    bool
+    """
+    peak = float(np.max(np.abs(data))) if np.size(data) else 0.0
+    return any(
+        float(np.max(np.abs(f.predict(easting, northing, upward)))) > CANCELLING_RATIO * peak
+        for f in fits
+    )
+
+
 def _seeded_start(kind, flat, data, seeds, lower1, upper1):
     """One dipole per seed (easting, northing): depth and strike from the nearest datum."""
     size = len(_NAMES[kind])
@@ -1450,7 +1480,9 @@ def fit_seeded(
     misfit barely changes (``prune``; e.g. two seeds on one magnetic anomaly),
     and up to ``max_extra`` dipoles are added at the residual peak while each
     lowers the criterion and the RMS misfit by ``min_improvement`` times the
-    data's standard deviation (two targets under one pick).
+    data's standard deviation (two targets under one pick). A model holding a
+    :func:`cancelling` pair (two dipoles with large opposite moments) is never
+    preferred to one without.
 
     Parameters
     ----------
@@ -1532,11 +1564,14 @@ def fit_seeded(
             "bic": log_term + k * math.log(n),
             "aic": log_term + 2.0 * k,
             "n_parameters": k,
+            "cancelling": cancelling(dipoles, *flat, data),
         }
         return problem.expand(result.x), dipoles, row
 
     def better(small, large):
         """Whether the larger model earns its extra dipole."""
+        if large["cancelling"] != small["cancelling"]:
+            return small["cancelling"]  # the model without a cancelling pair
         return (
             large[criterion] < small[criterion]
             and small["misfit"] - large["misfit"] >= min_improvement * spread

@@ -79,8 +79,10 @@ CLOSE_DISTANCE = 1.2
 #: Most fits refitted together that way.
 CLOSE_MAX = 3
 #: Channel kinds whose close fits are refitted so. Magnetic groups keep their fits:
-#: there the refit lowered benchmarks/bench_targets.py's score (0.91 to 0.81), since
-#: a 1/r³ anomaly's extra dipoles (lobes, tails) pair with the true ones.
+#: there the refit lowered benchmarks/bench_targets.py's score (0.91 to 0.81 on seeds
+#: 11-18), since a 1/r³ window also holds tails of farther targets and extra dipoles,
+#: and a deep dipole soaking those up fits the window better (by more than 30 % of
+#: the residual, so no acceptance threshold separates it) than the true pair.
 REFINE_KINDS = ("emi",)
 #: Each dipole's model is evaluated this far (m) from it when removed from other
 #: groups' data: a 1 m deep EMI target still gives a quarter of its peak 1.5 m away.
@@ -460,7 +462,7 @@ def _refine_close(kind, east, north, height, clean, level, fits, *, radius, sd, 
     position grids with their linear parts solved jointly. Chains of more than
     :data:`CLOSE_MAX` fits are left as they are (the search grows as their square).
     """
-    from .dipole_fit import refine_joint
+    from .dipole_fit import cancelling, refine_joint
 
     if len(fits) < 2:
         return list(fits)
@@ -477,7 +479,7 @@ def _refine_close(kind, east, north, height, clean, level, fits, *, radius, sd, 
             continue
         others = [f for j, f in enumerate(fits) if j not in members]
         data = clean[index] - level[index] - _model_near(others, east, north, height, index)
-        refined = refine_joint(
+        joint = refine_joint(
             kind,
             east[index],
             north[index],
@@ -488,7 +490,11 @@ def _refine_close(kind, east, north, height, clean, level, fits, *, radius, sd, 
             search=True,
             **fit_kwargs,
         )
-        for j, fit in zip(members, refined, strict=True):
+        flat = (east[index], north[index], np.full(index.size, float(height)))
+        before = [fits[j] for j in members]
+        if cancelling(joint, *flat, data) and not cancelling(before, *flat, data):
+            continue  # two dipoles with large opposite moments: keep the separate fits
+        for j, fit in zip(members, joint, strict=True):
             out[j] = fit
     return out
 

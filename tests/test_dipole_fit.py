@@ -5,6 +5,8 @@ report), coverage of the true values by the reported uncertainties, the report's
 Fig. 8 example, and model selection between one and several dipoles.
 """
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 from dipole_common import EMI_HEIGHT, FIELD, MAG_HEIGHT, TABLE_1, report_grid, unit_axis
@@ -16,11 +18,13 @@ from processing.dipole_fit import (
     BACKGROUND_METHODS,
     CRITERIA,
     KINDS,
+    cancelling,
     fit_emi,
     fit_emi_grid,
     fit_mag,
     fit_mag_grid,
     fit_multi,
+    fit_seeded,
     remove_background,
 )
 from processing.errors import ColumnError, SurveyError, ValueRangeError
@@ -393,3 +397,33 @@ def test_option_constants():
     assert CRITERIA == ("bic", "aic")
     assert BACKGROUND_METHODS == ("median", "plane")
     assert set(dipole_fit.__all__) >= {"fit_emi", "fit_mag", "fit_multi", "remove_background"}
+
+
+def test_fit_seeded_keeps_no_cancelling_magnetic_pair(monkeypatch):
+    # One pick's magnetic window of benchmarks/bench_targets.py's survey 22 (σ² 1e-5, the
+    # data minus the other groups' model), saved from process_survey: there the extra
+    # dipole and the seeded one fitted the residual with two large opposite moments,
+    # each predicting 15 times the largest datum, and a 25 A·m² target was reported.
+    saved = np.load(Path(__file__).parent / "data" / "cancelling_mag_group.npz")
+    sensors = (saved["easting"], saved["northing"], saved["upward"])
+    data = saved["data"]
+    options = dict(
+        max_extra=int(saved["max_extra"]),
+        seed=int(saved["seed"]),
+        field_inclination=65.0,
+        field_declination=2.0,
+        bounds={"depth": (0.05, 3.0)},
+    )
+
+    def worst(result):
+        return max(np.abs(d.predict(*sensors)).max() for d in result.dipoles) / np.abs(data).max()
+
+    with monkeypatch.context() as patch:
+        patch.setattr(dipole_fit, "CANCELLING_RATIO", np.inf)  # the rule off
+        unruled = fit_seeded("mag", *sensors, data, saved["seeds"], **options)
+    assert worst(unruled) > 10
+    result = fit_seeded("mag", *sensors, data, saved["seeds"], **options)
+    assert worst(result) < 1.5
+    assert result.table[-1]["cancelling"] and not result.table[0]["cancelling"]
+    assert cancelling(unruled.dipoles, *sensors, data)
+    assert not cancelling(result.dipoles, *sensors, data)
