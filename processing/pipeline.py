@@ -479,19 +479,17 @@ def _refine_close(kind, east, north, height, clean, level, fits, *, radius, sd, 
             continue
         others = [f for j, f in enumerate(fits) if j not in members]
         data = clean[index] - level[index] - _model_near(others, east, north, height, index)
+        flat = (east[index], north[index], np.full(index.size, float(height)))
+        before = [fits[j] for j in members]
         joint = refine_joint(
             kind,
-            east[index],
-            north[index],
-            np.full(index.size, float(height)),
+            *flat,
             data,
-            [fits[j] for j in members],
+            before,
             noise=sd[index] if kind in WEIGHTED_KINDS else None,
             search=True,
             **fit_kwargs,
         )
-        flat = (east[index], north[index], np.full(index.size, float(height)))
-        before = [fits[j] for j in members]
         if cancelling(joint, *flat, data) and not cancelling(before, *flat, data):
             continue  # two dipoles with large opposite moments: keep the separate fits
         for j, fit in zip(members, joint, strict=True):
