@@ -19,7 +19,6 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
-from numba import jit
 from scipy.optimize import least_squares, nnls
 
 from .dipole import (
@@ -34,6 +33,7 @@ from .dipole import (
     emi_response,
     mag_anomaly,
 )
+from .dipole_search import _cholesky_solve
 from .errors import ColumnError, ValueRangeError
 
 __all__ = [
@@ -388,44 +388,6 @@ class _Problem:
     def projected_cost(self, u):
         r = self._project(u)[0]
         return 0.5 * float(r @ r)
-
-
-def _cholesky_solve_kernel(gram, rhs):
-    """Solve ``gram x = rhs`` (symmetric positive definite, small) in place of ``rhs``.
-
-    Returns False when ``gram`` is not numerically positive definite. A compiled
-    2×2 or 3×3 solve costs a microsecond against ~10 µs for a LAPACK call from
-    Python, and the fits make thousands of them.
-    """
-    k = gram.shape[0]
-    factor = np.zeros((k, k))
-    for j in range(k):
-        s = gram[j, j]
-        for p in range(j):
-            s -= factor[j, p] * factor[j, p]
-        if not s > 1e-13 * gram[j, j]:
-            return False
-        factor[j, j] = math.sqrt(s)
-        for i in range(j + 1, k):
-            s = gram[i, j]
-            for p in range(j):
-                s -= factor[i, p] * factor[j, p]
-            factor[i, j] = s / factor[j, j]
-    for c in range(rhs.shape[1]):
-        for i in range(k):  # forward: L y = b
-            s = rhs[i, c]
-            for p in range(i):
-                s -= factor[i, p] * rhs[p, c]
-            rhs[i, c] = s / factor[i, i]
-        for i in range(k - 1, -1, -1):  # backward: Lᵀ x = y
-            s = rhs[i, c]
-            for p in range(i + 1, k):
-                s -= factor[p, i] * rhs[p, c]
-            rhs[i, c] = s / factor[i, i]
-    return True
-
-
-_cholesky_solve = jit(nopython=True, error_model="numpy", cache=True)(_cholesky_solve_kernel)
 
 
 def _solve_normal(design, rhs):
@@ -1348,11 +1310,18 @@ def _search_around(problem, full, dipole, lower, upper):
         upper[base : base + size],
         problem.direction,
     )
-    best, best_cost = full, problem.projected_cost(problem.to_projected(full))
+    trials = []
     for candidate in candidates:
         trial = full.copy()
         trial[base : base + size] = candidate
-        trial = np.clip(trial, lower, upper)
+        trials.append(np.clip(trial, lower, upper))
+    return _cheapest(problem, full, trials)
+
+
+def _cheapest(problem, full, trials):
+    """Whichever of ``full`` and ``trials`` has the least projected cost (``full`` on ties)."""
+    best, best_cost = full, problem.projected_cost(problem.to_projected(full))
+    for trial in trials:
         cost = problem.projected_cost(problem.to_projected(trial))
         if np.isfinite(cost) and cost < best_cost:
             best, best_cost = trial, cost
@@ -1395,13 +1364,7 @@ def _joint_start(problem, full, lower, upper):
             starts.append(np.concatenate(parts))
     else:
         starts = [np.column_stack([found, coef]).ravel()]
-    best, best_cost = full, problem.projected_cost(problem.to_projected(full))
-    for start in starts:
-        trial = np.clip(start, lower, upper)
-        cost = problem.projected_cost(problem.to_projected(trial))
-        if np.isfinite(cost) and cost < best_cost:
-            best, best_cost = trial, cost
-    return best
+    return _cheapest(problem, full, [np.clip(start, lower, upper) for start in starts])
 
 
 def cancelling(fits, easting, northing, upward, data):

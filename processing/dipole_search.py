@@ -305,6 +305,49 @@ def axisymmetric(tensor):
     return out
 
 
+def _design(kind, easting, northing, upward, target, direction):
+    """Design matrices (m, n, p) of the linear part at trial positions (m, 3): EMI or magnetic."""
+    if kind == "emi":
+        return tensor_design(easting, northing, upward, target)
+    return mag_design(easting, northing, upward, target, direction)
+
+
+def _trial_depths(depth_bounds):
+    """The :data:`SEARCH_DEPTHS` within ``depth_bounds`` (m), else their midpoint."""
+    low, high = depth_bounds
+    depths = np.array([d for d in SEARCH_DEPTHS if low <= d <= high])
+    return depths if depths.size else np.array([0.5 * (low + high)])
+
+
+def _positions_problem(kind, easting, northing, upward, data, weights, direction, depth_bounds):
+    """The positions-only least-squares problem of any number of dipoles (variable projection).
+
+    Returns ``(targets_of, linear, residual)``: ``u`` holds (easting, northing, log
+    depth) per dipole, depths clipped to ``depth_bounds``; ``linear(targets)`` gives
+    the design and the jointly solved linear parts; ``residual(u)`` the weighted misfit.
+    """
+    w = np.ones(data.size) if weights is None else np.asarray(weights, float)
+    wd = w * data
+    log_low, log_high = math.log(depth_bounds[0]), math.log(depth_bounds[1])
+
+    def targets_of(u):
+        u = np.reshape(u, (-1, 3))
+        depths = [math.exp(min(max(z, log_low), log_high)) for z in u[:, 2]]
+        return np.column_stack([u[:, 0], u[:, 1], depths])
+
+    def linear(targets):
+        design = np.hstack(
+            [_design(kind, easting, northing, upward, t[None], direction)[0] for t in targets]
+        )
+        return design, np.linalg.lstsq(design * w[:, None], wd, rcond=None)[0]
+
+    def residual(u):
+        design, coef = linear(targets_of(u))
+        return (design @ coef - data) * w
+
+    return targets_of, linear, residual
+
+
 def candidates(
     kind,
     easting,
@@ -359,16 +402,8 @@ def candidates(
     >>> np.round(best[:5], 3).tolist()
     [0.2, -0.1, 0.7, 4.0, 40.0]
     """
-
-    def design_of(target):
-        if kind == "emi":
-            return tensor_design(easting, northing, upward, target)
-        return mag_design(easting, northing, upward, target, direction)
-
     offsets = np.arange(-radius, radius + 0.5 * step, step)
-    depths = np.array([d for d in SEARCH_DEPTHS if depth_bounds[0] <= d <= depth_bounds[1]])
-    if depths.size == 0:
-        depths = np.array([0.5 * sum(depth_bounds)])
+    depths = _trial_depths(depth_bounds)
     ge, gn, gd = np.meshgrid(centre[0] + offsets, centre[1] + offsets, depths, indexing="ij")
     trial = np.column_stack([ge.ravel(), gn.ravel(), gd.ravel()])
     _, rss = _linear_fit(
@@ -381,26 +416,15 @@ def candidates(
             chosen.append(i)
         if len(chosen) == keep:
             break
-    low, high = math.log(depth_bounds[0]), math.log(depth_bounds[1])
-    w = np.ones(data.size) if weights is None else weights
-
-    def target_of(u):
-        return np.array([u[0], u[1], math.exp(min(max(u[2], low), high))])
-
-    def linear(target):
-        design = design_of(target[None])[0]
-        return design, np.linalg.lstsq(design * w[:, None], data * w, rcond=None)[0]
-
-    def residual(u):
-        design, coef = linear(target_of(u))
-        return (design @ coef - data) * w
-
+    targets_of, linear, residual = _positions_problem(
+        kind, easting, northing, upward, data, weights, direction, depth_bounds
+    )
     out = []
     for i in chosen:
         u0 = np.array([trial[i, 0], trial[i, 1], math.log(trial[i, 2])])
         u = least_squares(residual, u0, method="lm", x_scale=[0.1, 0.1, 0.2], max_nfev=20).x
-        target = target_of(u)
-        coef = linear(target)[1]
+        target = targets_of(u)[0]
+        coef = linear(target[None])[1]
         if kind == "mag":
             out.append(np.concatenate([target, coef]))
             continue
@@ -409,19 +433,58 @@ def candidates(
     return out
 
 
+def _cholesky_solve_kernel(gram, rhs):
+    """Solve ``gram x = rhs`` (symmetric positive definite, small) in place of ``rhs``.
+
+    Returns False when ``gram`` is not numerically positive definite. A compiled
+    2×2 or 3×3 solve costs a microsecond against ~10 µs for a LAPACK call from
+    Python, and the fits make thousands of them.
+    """
+    k = gram.shape[0]
+    factor = np.zeros((k, k))
+    for j in range(k):
+        s = gram[j, j]
+        for p in range(j):
+            s -= factor[j, p] * factor[j, p]
+        if not s > 1e-13 * gram[j, j]:
+            return False
+        factor[j, j] = math.sqrt(s)
+        for i in range(j + 1, k):
+            s = gram[i, j]
+            for p in range(j):
+                s -= factor[i, p] * factor[j, p]
+            factor[i, j] = s / factor[j, j]
+    for c in range(rhs.shape[1]):
+        for i in range(k):  # forward: L y = b
+            s = rhs[i, c]
+            for p in range(i):
+                s -= factor[i, p] * rhs[p, c]
+            rhs[i, c] = s / factor[i, i]
+        for i in range(k - 1, -1, -1):  # backward: Lᵀ x = y
+            s = rhs[i, c]
+            for p in range(i + 1, k):
+                s -= factor[p, i] * rhs[p, c]
+            rhs[i, c] = s / factor[i, i]
+    return True
+
+
+_cholesky_solve = jit(nopython=True, error_model="numpy", cache=True)(_cholesky_solve_kernel)
+
+
 def _pair_drop_kernel(gram_i, rhs_i, gram_j, rhs_j, pair, out):
     """Drop in the residual sum of squares for every pair of trial positions.
 
     ``gram_i`` (mi, p, p), ``rhs_i`` (mi, p), likewise for j, ``pair`` (mi, mj, p, p)
     the cross grams; writes ``out`` (mi, mj): rhsᵀ G⁻¹ rhs of the joint 2p × 2p
-    normal equations (columns scaled to unit diagonal, a Cholesky solve), or -inf
-    where they are singular.
+    normal equations (columns scaled to unit diagonal, :func:`_cholesky_solve`), or
+    -inf where they are singular.
     """
     mi, mj, p = pair.shape[0], pair.shape[1], pair.shape[2]
     size = 2 * p
     for a in prange(mi):
         g = np.empty((size, size))
         r = np.empty(size)
+        x = np.empty((size, 1))
         scale = np.empty(size)
         for b in range(mj):
             for u in range(p):
@@ -436,33 +499,16 @@ def _pair_drop_kernel(gram_i, rhs_i, gram_j, rhs_j, pair, out):
                 scale[u] = math.sqrt(g[u, u]) if g[u, u] > 0 else 1.0
             for u in range(size):
                 r[u] /= scale[u]
+                x[u, 0] = r[u]
                 for v in range(size):
                     g[u, v] /= scale[u] * scale[v]
                 g[u, u] += 1e-10
-            ok = True
-            for u in range(size):  # Cholesky, lower triangle in place
-                total = g[u, u]
-                for t in range(u):
-                    total -= g[u, t] * g[u, t]
-                if total <= 0.0:
-                    ok = False
-                    break
-                g[u, u] = math.sqrt(total)
-                for v in range(u + 1, size):
-                    total = g[v, u]
-                    for t in range(u):
-                        total -= g[v, t] * g[u, t]
-                    g[v, u] = total / g[u, u]
-            if not ok:
+            if not _cholesky_solve(g, x):
                 out[a, b] = -np.inf
                 continue
-            drop = 0.0  # |L⁻¹ r|²
+            drop = 0.0  # rᵀ G⁻¹ r
             for u in range(size):
-                total = r[u]
-                for t in range(u):
-                    total -= g[u, t] * r[t]
-                r[u] = total / g[u, u]
-                drop += r[u] * r[u]
+                drop += r[u] * x[u, 0]
             out[a, b] = drop
 
 
@@ -542,13 +588,9 @@ def joint_positions(
     low, high = depth_bounds
 
     def design_of(target):
-        if kind == "emi":
-            return tensor_design(easting, northing, upward, target)
-        return mag_design(easting, northing, upward, target, direction)
+        return _design(kind, easting, northing, upward, target, direction)
 
-    all_depths = np.array([d for d in SEARCH_DEPTHS if low <= d <= high])
-    if all_depths.size == 0:
-        all_depths = np.array([0.5 * (low + high)])
+    all_depths = _trial_depths(depth_bounds)
     current = start.copy()
     current[:, 2] = np.clip(current[:, 2], low, high)
 
@@ -581,19 +623,9 @@ def joint_positions(
         columns = columns - basis @ (basis.T @ columns)
         return columns.reshape(data.size, m, p).transpose(1, 0, 2)
 
-    log_low, log_high = math.log(low), math.log(high)
-
-    def targets_of(u):
-        u = u.reshape(k, 3)
-        return np.column_stack([u[:, 0], u[:, 1], np.exp(np.clip(u[:, 2], log_low, log_high))])
-
-    def linear(targets):
-        design = np.hstack([design_of(t[None])[0] for t in targets])
-        return design, np.linalg.lstsq(design * w[:, None], wd, rcond=None)[0]
-
-    def residual(u):
-        design, coef = linear(targets_of(u))
-        return (design @ coef - data) * w
+    targets_of, linear, residual = _positions_problem(
+        kind, easting, northing, upward, data, weights, direction, depth_bounds
+    )
 
     def refine(positions):
         """Levenberg-Marquardt over every position (linear parts solved): (positions, rss)."""
