@@ -1,7 +1,5 @@
-"""Shared fixtures: seeded data, the shared real surveys, an artefacts folder."""
+"""Shared fixtures: seeded data, the real surveys in tests/data, an artefacts folder."""
 
-import os
-import subprocess
 from pathlib import Path
 
 import numpy as np
@@ -13,30 +11,8 @@ from processing import Survey
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def _shared():
-    """The project's shared/ folder (the real surveys).
-
-    It sits beside the repository on the developers' machines and in CI; a clone
-    made elsewhere (e.g. ``git clone . "$(mktemp -d)"``) finds it beside the
-    repository it was cloned from. ``CARTGPS_SHARED`` overrides both.
-    """
-    places = [os.environ.get("CARTGPS_SHARED"), ROOT.parent / "shared"]
-    origin = subprocess.run(
-        ["git", "-C", str(ROOT), "config", "--get", "remote.origin.url"],
-        capture_output=True,
-        text=True,
-        check=False,
-    ).stdout.strip()
-    if origin and "://" not in origin:  # a local clone: origin is a path
-        places.append((ROOT / origin).resolve().parent / "shared")
-    for place in places:
-        if place and (Path(place) / "real_surveys").is_dir():
-            return Path(place)
-    return ROOT.parent / "shared"
-
-
-SHARED = _shared()
-REAL = SHARED / "real_surveys"
+# Real field files, copied from shared/real_surveys with their licences (tests/data/README.md).
+REAL = ROOT / "tests" / "data" / "real_surveys"
 ARTIFACTS = ROOT / "artifacts"
 
 
