@@ -136,6 +136,21 @@ def lowpass(values, order=6, window="rectangular"):
     return out
 
 
+#: Values (samples x series x taps) handled per chunk by :func:`linear_predictive`.
+_CHUNK_VALUES = 1 << 21
+
+
+def _predictor_taps(npts):
+    """Weights of the least-squares line through ``npts`` equally spaced samples, at the last.
+
+    The line's value at the last abscissa is linear in the samples:
+    z̄ + α (m_last − m̄) with α = Σ (m_j − m̄)(z_j − z̄) / Σ (m_j − m̄)²,
+    i.e. weights 1/p + (m_j − m̄)(m_last − m̄) / Σ (m_j − m̄)², which add up to 1.
+    """
+    offset = np.arange(npts, dtype=float) - (npts - 1) / 2
+    return 1.0 / npts + offset * offset[-1] / np.sum(offset * offset)
+
+
 def linear_predictive(values, order=6):
     """Causal linear predictive filter of the report's section 3.1.2.
 
@@ -165,39 +180,35 @@ def linear_predictive(values, order=6):
     order = _check_order(order, even=False)
     x = np.asarray(values, dtype=float)
     valid = np.isfinite(x)
-    filled = np.where(valid, x, 0.0)
     left, _ = _run_extent(valid)
     npts = np.maximum(np.minimum(left, order), 0) + 1  # points in the fit, current one included
-    # Running sums over the last (order+1) samples via cumulative sums; the
-    # window is then trimmed to npts by subtracting the sum before its start.
+    if order < 2 or x.size == 0:
+        return np.where(valid, x, np.nan)  # fewer than three points: the line passes through
     n = x.shape[0]
-    idx = np.arange(n, dtype=float).reshape((n,) + (1,) * (x.ndim - 1))
-    zeros = np.zeros((1,) + x.shape[1:])
-    cz = np.concatenate([zeros, np.cumsum(filled, axis=0)])
-    cmz = np.concatenate([zeros, np.cumsum(filled * idx, axis=0)])
-    stop = np.arange(1, n + 1).reshape(idx.shape)
-    start = stop - npts
-    sz = np.take_along_axis(cz, np.broadcast_to(stop, x.shape), 0) - np.take_along_axis(
-        cz, start, 0
-    )
-    smz = np.take_along_axis(cmz, np.broadcast_to(stop, x.shape), 0) - np.take_along_axis(
-        cmz, start, 0
-    )
-    # The abscissae are consecutive integers i-npts+1 .. i, so their sums are closed form.
-    p = npts.astype(float)
-    m_last = np.broadcast_to(idx, x.shape)
-    m_first = m_last - p + 1
-    sm = p * (m_first + m_last) / 2
-    smm = (
-        m_last * (m_last + 1) * (2 * m_last + 1) - (m_first - 1) * m_first * (2 * m_first - 1)
-    ) / 6
-    var_m = smm - sm * sm / p  # p times the variance of m
-    with np.errstate(invalid="ignore", divide="ignore"):
-        alpha = (smz - sm * sz / p) / var_m
-        beta = (sz - alpha * sm) / p
-        estimate = alpha * m_last + beta
-    out = np.where(p >= 3, estimate, x)
-    return np.where(valid, out, np.nan)
+    series = x.reshape(n, -1)
+    points = npts.reshape(n, -1)
+    out = series.copy()
+    # Zeros before the record stand for samples no window reaches (npts stops it first).
+    filled = np.where(np.isfinite(series), series, 0.0)
+    padded = np.concatenate([np.zeros((order, series.shape[1])), filled])
+    taps = {p: _predictor_taps(p) for p in range(3, order + 2)}
+    rows = max(1, _CHUNK_VALUES // (series.shape[1] * (order + 1)))
+    for start in range(0, n, rows):
+        stop = min(start + rows, n)
+        # window[i, s, j] = sample start+i-order+j of series s, j = 0..order
+        window = np.lib.stride_tricks.sliding_window_view(
+            padded[start : stop + order], order + 1, axis=0
+        )
+        here = series[start:stop]
+        for p, w in taps.items():
+            sel = points[start:stop] == p
+            if not sel.any():
+                continue
+            # The current fix is the local origin: the sums are of offsets of a few
+            # metres at most, so UTM-sized coordinates lose no digits however long the record.
+            offsets = window[sel][:, order + 1 - p :] - here[sel][:, None]
+            out[start:stop][sel] = here[sel] + offsets @ w
+    return np.where(valid, out.reshape(x.shape), np.nan)
 
 
 def curvature(easting, northing):
