@@ -98,6 +98,16 @@ def _job_options(p):
     )
 
 
+def _layer_option(p):
+    """--layer: the point layer of a GeoPackage holding several."""
+    p.add_argument(
+        "--layer",
+        default=None,
+        metavar="NAME",
+        help="point layer to read from a GeoPackage holding several",
+    )
+
+
 def _column_options(p):
     """--easting-col and friends: name the input column of each role."""
     for role in ROLES:
@@ -158,7 +168,9 @@ def _cmd_correct(args):
     from .readers import read_survey
 
     _check_new_output(args.out, args.overwrite, args.survey)
-    survey = read_survey(args.survey, crs=args.crs, columns=_columns_from(args) or None)
+    survey = read_survey(
+        args.survey, crs=args.crs, columns=_columns_from(args) or None, layer=args.layer
+    )
     correction = correct(
         survey,
         method=args.method,
@@ -191,7 +203,9 @@ def _cmd_process(args):
         return _cmd_campaign(args)
     source = args.survey[0]
     _check_new_output(args.out, args.overwrite, source)
-    survey = read_survey(source, crs=args.crs, columns=_columns_from(args) or None)
+    survey = read_survey(
+        source, crs=args.crs, columns=_columns_from(args) or None, layer=args.layer
+    )
     result = process_survey(
         survey,
         emi_channel=args.emi_channel,
@@ -374,6 +388,7 @@ def build_parser():
     )
     _tilt_options(p)
     _column_options(p)
+    _layer_option(p)
     p.add_argument("--out", required=True, help="output GeoPackage (.gpkg)")
     p.add_argument("--overwrite", action="store_true", help="replace an existing output")
     p.set_defaults(func=_cmd_correct)
@@ -398,6 +413,7 @@ def build_parser():
     )
     _tilt_options(p)
     _column_options(p)
+    _layer_option(p)
     p.add_argument(
         "--out",
         required=True,

@@ -72,8 +72,9 @@ FIXES_COLUMNS = (
 )
 #: GeoPackage version written: GDAL 3.6 (Debian's QGIS 3.22) reads 1.2 fully, 1.4 only partly.
 GPKG_VERSION = "1.2"
-# Names GDAL itself uses in a GeoPackage layer; an input column may not take them.
-_RESERVED = ("fid", "geom")
+# Names GDAL itself uses in a GeoPackage layer, and the name under which pyogrio and
+# geopandas hand back its geometry (hiding an attribute of that name): no input column takes them.
+_RESERVED = ("fid", "geom", "geometry")
 
 
 def sha256_of(path, chunk=1 << 20):
@@ -94,6 +95,15 @@ def sha256_of(path, chunk=1 << 20):
     return digest.hexdigest()
 
 
+def _input_sha256(survey):
+    """The input's SHA-256: as the reader hashed it (a pipe is read once), else from its file."""
+    known = getattr(survey, "source_sha256", None)
+    if known:
+        return known
+    source = getattr(survey, "source", None)
+    return "" if source is None or not Path(source).is_file() else sha256_of(source)
+
+
 def _carried_names(survey):
     """Map each carried input column to its layer name, case-insensitively unique.
 
@@ -101,7 +111,11 @@ def _carried_names(survey):
     ``northing_raw``; latitude/longitude travel as ``latitude``/``longitude``.
     Any other name that collides with a layer column gets the suffix ``_input``.
     """
-    roles = survey.roles
+    roles = dict(survey.roles)
+    if getattr(survey, "format", None) == "vector":
+        # the layer's geometry gave the coordinates (role "geometry"), never an attribute column
+        for role in ("easting", "northing", "latitude", "longitude"):
+            roles.pop(role, None)
     replaced = {roles[r]: None for r in ("easting", "northing") if r in roles}
     renamed = {roles[r]: r for r in ("latitude", "longitude") if r in roles}
     taken = {c.lower() for c in FIXES_COLUMNS} | set(_RESERVED)
@@ -656,7 +670,7 @@ def write_geopackage(
         "cartgps_version": __version__,
         "parameters": json.dumps({**correction.parameters, **(parameters or {})}, default=str),
         "input_path": "" if source is None else str(source),
-        "input_sha256": "" if source is None or not Path(source).is_file() else sha256_of(source),
+        "input_sha256": _input_sha256(survey),
         "input_format": getattr(survey, "format", ""),
         "column_mapping": json.dumps(mapping),
         "crs": survey.crs.to_string(),

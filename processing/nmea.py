@@ -14,7 +14,7 @@ from .crs import LOCAL_CRS_WKT, project_lonlat, utm_crs_for
 from .errors import FormatError
 from .survey import Survey
 
-__all__ = ["read_nmea", "gps_survey", "epoch_seconds", "parse_sentence"]
+__all__ = ["read_nmea", "gps_survey", "epoch_seconds", "parse_sentence", "FIX_PROBLEMS"]
 
 
 def epoch_seconds(stamps):
@@ -140,8 +140,53 @@ def _gga_dates(events):
     return days
 
 
+#: Why a row of an NMEA log has no fix (the ``fix_problem`` column; "" for a usable fix).
+FIX_PROBLEMS = (
+    "bad checksum",
+    "truncated",
+    "NUL bytes",
+    "quality 0",
+    "no position",
+    "position (0, 0)",
+)
+_GGA_KEYS = ("tod", "latitude", "longitude", "quality", "satellites", "hdop", "altitude")
+_GGA_KEYS += ("geoid_separation",)
+
+
+def _log_rows(text):
+    """Rows of an NMEA log: (parsed GGA or None, problem, 1-based line), and the GGA/RMC events.
+
+    A GGA is a row; so is every damaged sentence (bad checksum, cut short, NUL bytes), flagged
+    by its problem, since it may have been a fix. Intact non-GGA sentences (RMC, GSA, GSV,
+    VTG, ...) are not fixes and give no row; RMC gives the dates.
+    """
+    rows, events = [], []
+    for number, raw in enumerate(text.splitlines(), start=1):
+        if "\x00" in raw:
+            rows.append((None, "NUL bytes", number))
+            continue
+        start = raw.find("$")
+        if start < 0:
+            continue
+        sentence = raw[start:].strip()
+        body, ok = _nmea_checksum_ok(sentence)
+        if ok is False:
+            rows.append((None, "bad checksum", number))
+            continue
+        parsed = parse_sentence(sentence)
+        if parsed:
+            events.append(parsed)
+            if parsed["kind"] == "GGA":
+                rows.append((parsed, "", number))
+            continue
+        kind = body.split(",", 1)[0]
+        if len(kind) < 5 or kind.endswith("GGA"):
+            rows.append((None, "truncated", number))
+    return rows, events
+
+
 def read_nmea(path, text, crs):
-    """A survey from an NMEA 0183 log: one row per GGA sentence, dated from RMC.
+    r"""A survey from an NMEA 0183 log: one row per GGA sentence, dated from RMC.
 
     Parameters
     ----------
@@ -155,51 +200,74 @@ def read_nmea(path, text, crs):
     Returns
     -------
     Survey
-        Rows in file order; quality-0 fixes kept without a position.
+        Rows in file order: one per GGA and one per damaged sentence (bad
+        checksum, cut short, NUL bytes). Rows without a fix (those, and GGA of
+        quality 0, without a position or at (0, 0)) are kept with ``has_fix``
+        False; the table's ``fix_problem`` says why (one of
+        :data:`FIX_PROBLEMS`, "" for a usable fix) and ``nmea_line`` gives the
+        line of the log.
+
+    Examples
+    --------
+    >>> import pathlib
+    >>> log = "\n".join([
+    ...     "$GPGGA,120000,4530.000,N,07530.000,W,1,09,0.9,75.0,M,-34.0,M,,*48",
+    ...     "$GPGGA,120001,4530.001,N,07530.000,W,1,09,0.9,75.0,M,-34.0,M,,*00",
+    ...     "$GPGGA,120002,4530.002,N,07530.000,W,1,09,0.9,75.0,M,-34.0,M,,*48",
+    ...     "$GPGGA,120003,4530.0"])
+    >>> survey = read_nmea(pathlib.Path("log.nmea"), log, None)
+    >>> survey.table["fix_problem"].tolist(), survey.has_fix.tolist()
+    (['', 'bad checksum', '', 'truncated'], [True, False, True, False])
     """
-    events = []
-    for raw in text.splitlines():
-        start = raw.find("$")
-        if start < 0:
-            continue
-        parsed = parse_sentence(raw[start:].strip())
-        if parsed:
-            events.append(parsed)
-    ggas = [ev for ev in events if ev["kind"] == "GGA"]
-    if not ggas:
+    rows, events = _log_rows(text)
+    if not any(parsed is not None for parsed, _, _ in rows):
+        damaged = len(rows)
         raise FormatError(
-            "the NMEA log holds no GGA sentence with a valid checksum",
+            "the NMEA log holds no GGA sentence with a valid checksum"
+            + (f" ({damaged} damaged sentence(s))" if damaged else ""),
             path=path,
             fix="log GGA sentences (position fixes) from the receiver",
         )
-    days = _gga_dates(events)
-    table = pd.DataFrame(
-        {
-            key: [ev[key] for ev in ggas]
-            for key in (
-                "tod",
-                "latitude",
-                "longitude",
-                "quality",
-                "satellites",
-                "hdop",
-                "altitude",
-                "geoid_separation",
-            )
-        }
-    )
+    gga_days = iter(_gga_dates(events))
+    empty = dict.fromkeys(_GGA_KEYS, np.nan)
+    empty["quality"] = empty["satellites"] = -1
+    records, days, problems, numbers = [], [], [], []
+    for parsed, problem, number in rows:
+        records.append(parsed if parsed is not None else empty)
+        days.append(next(gga_days) if parsed is not None else None)
+        problems.append(problem)
+        numbers.append(number)
+    table = pd.DataFrame({key: [rec[key] for rec in records] for key in _GGA_KEYS})
+    table["fix_problem"] = _gga_problems(table, problems)
+    table["nmea_line"] = np.array(numbers, dtype=np.int64)
     tod = table.pop("tod").to_numpy(float)
-    if all(d is not None for d in days):
+    dated = [d for d, (parsed, _, _) in zip(days, rows, strict=True) if parsed is not None]
+    if all(d is not None for d in dated):
+        day_ns = [np.nan if d is None else float(d.value) for d in days]
         stamps = pd.Series(
-            pd.to_datetime([d.value for d in days], utc=True)
+            pd.to_datetime(np.nan_to_num(day_ns).astype(np.int64), utc=True)
             + pd.to_timedelta(np.nan_to_num(tod), unit="s")
-        ).where(np.isfinite(tod))
+        ).where(np.isfinite(tod) & np.isfinite(day_ns))
         table.insert(0, "time", stamps)
         seconds = epoch_seconds(stamps)
     else:
         table.insert(0, "time", tod)
         seconds = tod
     return gps_survey(path, table, seconds, crs, fmt="nmea")
+
+
+def _gga_problems(table, problems):
+    """The ``fix_problem`` of each row: the damage, else why its GGA is no fix, else ""."""
+    quality = table["quality"].to_numpy(float)
+    lat = table["latitude"].to_numpy(float)
+    lon = table["longitude"].to_numpy(float)
+    out = np.array(problems, dtype=object)
+    read = out == ""
+    out[read & (quality < 1)] = "quality 0"
+    missing = ~(np.isfinite(lat) & np.isfinite(lon))
+    out[(out == "") & missing] = "no position"
+    out[(out == "") & (lat == 0) & (lon == 0)] = "position (0, 0)"
+    return out
 
 
 def gps_survey(path, table, seconds, crs, *, fmt, lat=None, lon=None, east=None, north=None):

@@ -29,6 +29,7 @@ through.
 
 from __future__ import annotations
 
+import hashlib
 import io
 import re
 from pathlib import Path
@@ -86,7 +87,7 @@ _SNIFF_BYTES = 1 << 16
 # --------------------------------------------------------------------------- entry point
 
 
-def read_survey(path, *, crs=None, columns=None, progress=None):
+def read_survey(path, *, crs=None, columns=None, progress=None, layer=None):
     r"""Read a survey file into a :class:`~processing.survey.Survey`.
 
     Parameters
@@ -107,6 +108,9 @@ def read_survey(path, *, crs=None, columns=None, progress=None):
     progress : callable, optional
         Called as ``progress(fraction)`` with a fraction in [0, 1] as the
         reading advances.
+    layer : str, optional
+        The point layer to read from a GeoPackage holding several (required
+        then: ``--layer`` on the command line).
 
     Returns
     -------
@@ -153,12 +157,19 @@ def read_survey(path, *, crs=None, columns=None, progress=None):
         )
     if path.is_dir():
         raise FormatError("this is a folder, not a survey file", path=path, fix="name a file")
-    fmt = _sniff(path)
+    # A pipe (/dev/stdin) can be read once only: read it whole, sniff and parse those bytes.
+    regular = path.is_file()
+    data = raw = None if regular else _read_bytes(path)
+    head = _read_head(path) if regular else data[:_SNIFF_BYTES]
+    if _utf16_byte_order(head):
+        data = _utf16_as_utf8(path, data if data is not None else _read_bytes(path))
+        head = data[:_SNIFF_BYTES]
+    fmt = _sniff(path, head)
     report(0.1)
     if fmt == "vector":
-        survey = _read_vector(path, target, columns)
+        survey = _read_vector(path if regular else data, target, columns, layer, source=path)
     else:
-        data = _read_bytes(path)
+        data = data if data is not None else _read_bytes(path)
         report(0.3)
         if fmt == "geonics":
             survey = read_geonics(path, data, target)
@@ -168,6 +179,9 @@ def read_survey(path, *, crs=None, columns=None, progress=None):
             survey = _read_geosoft(path, _decode(path, data), target, columns)
         else:
             survey = _read_delimited(path, _decode(path, data), target, columns)
+    if not regular:
+        # the path cannot be read again to hash it: record the hash of the bytes read
+        survey.source_sha256 = hashlib.sha256(raw if raw is not None else data).hexdigest()
     report(1.0)
     return survey
 
@@ -223,24 +237,74 @@ def _read_bytes(path):
         ) from None
 
 
-def _sniff(path):
+def _read_head(path):
     try:
         with open(path, "rb") as handle:
-            head = handle.read(_SNIFF_BYTES)
+            return handle.read(_SNIFF_BYTES)
     except OSError as exc:
         raise FormatError(
             f"the file cannot be read ({exc.strerror})", path=path, fix="check its permissions"
         ) from None
+
+
+def _utf16_byte_order(head):
+    """``"utf-16-le"``/``"utf-16-be"`` for UTF-16 text (by its byte-order mark or its NULs)."""
+    if head.startswith(b"\xff\xfe"):
+        return "utf-16-le"
+    if head.startswith(b"\xfe\xff"):
+        return "utf-16-be"
+    # Without a mark: ASCII text in UTF-16 has a NUL in every other byte.
+    if len(head) >= 8 and b"\x00" in head[:64]:
+        even, odd = head[0::2], head[1::2]
+        if odd.count(0) > 0.95 * len(odd) and even.count(0) < 0.05 * len(even):
+            return "utf-16-le"
+        if even.count(0) > 0.95 * len(even) and odd.count(0) < 0.05 * len(odd):
+            return "utf-16-be"
+    return None
+
+
+def _utf16_as_utf8(path, data):
+    """UTF-16 bytes (Windows "Unicode text" exports) re-encoded as UTF-8, the mark dropped."""
+    encoding = _utf16_byte_order(data)
+    try:
+        text = data.decode(encoding)
+    except UnicodeDecodeError as exc:
+        line = data[: exc.start].decode(encoding, errors="replace").count("\n") + 1
+        raise FormatError(
+            f"the file starts as {encoding.upper()} text but byte {exc.start} cannot be decoded",
+            path=path,
+            row=line,
+            fix="export the survey again as UTF-8 or UTF-16 text",
+        ) from None
+    return text.lstrip("\ufeff").encode("utf-8")
+
+
+def _nmea_despite_nul(head):
+    """Whether a head with NUL bytes is an NMEA log with a few damaged lines."""
+    lines = [ln for ln in head.split(b"\n") if ln.strip()]
+    clean = [ln for ln in lines if b"\x00" not in ln]
+    if len(clean) < 0.5 * len(lines):
+        return False
+    nmea = sum(bool(re.search(rb"\$[A-Z]{2}[A-Z]{3},", ln)) for ln in clean[:40])
+    return nmea >= max(1, min(len(clean), 40) // 2)
+
+
+def _sniff(path, head):
     suffix = path.suffix.lower()
-    if head.startswith(b"SQLite format 3\x00") or suffix in (".gpkg", ".shp", ".fgb", ".geojson"):
+    # The content decides; the extension only where the content has no signature of its own.
+    if head.startswith(b"SQLite format 3\x00") or head.startswith(b"fgb\x03"):
         return "vector"
     if head[:4] == b"\x00\x00\x27\x0a":  # shapefile main-file magic
+        return "vector"
+    if suffix in (".geojson", ".json") and head.lstrip().startswith(b"{"):
         return "vector"
     if not head.strip():
         raise FormatError(
             "the file is empty", path=path, fix="export the survey again, with its data rows"
         )
     if b"\x00" in head:
+        if _nmea_despite_nul(head):
+            return "nmea"  # the damaged lines become flagged rows
         raise FormatError(
             "the file holds binary data (NUL bytes), not survey text",
             path=path,
@@ -313,25 +377,80 @@ def _choose_separator(sample_lines):
     return None  # whitespace
 
 
+# A quoted field (opening at the start of a field, "" inside for a quote): its line breaks and
+# separators belong to the field, not to the file's layout.
+_QUOTED_RE = re.compile(r'(?:^|(?<=[,;\t ]))[ \t]*"(?:[^"]|"")*"', re.MULTILINE)
+_BREAK_RE = re.compile(r"\r\n|\r|\n")
+_MASK = str.maketrans({"\r": " ", "\n": " ", ",": " ", ";": " ", "\t": " "})
+
+
+def _split_records(text):
+    """Records of delimited text: as written, masked, and the 1-based line each starts on.
+
+    A record is a line, unless a quoted field holds line breaks: then it spans several
+    physical lines. In the masked copy, the line breaks and separators inside quoted fields
+    are blanked (for counting separators and spotting comments). ``starts`` is None when
+    every record is one line (record ``i`` starts on line ``i + 1``).
+    """
+    if '"' not in text:
+        lines = text.splitlines()
+        return lines, lines, None
+    masked = _QUOTED_RE.sub(lambda m: m.group().translate(_MASK), text)
+    records, masked_records, starts = [], [], []
+    pos, line, start_line = 0, 1, 1
+    for brk in _BREAK_RE.finditer(text):
+        line += 1
+        if masked[brk.start()] in "\r\n":  # not blanked: a break between records
+            records.append(text[pos : brk.start()])
+            masked_records.append(masked[pos : brk.start()])
+            starts.append(start_line)
+            pos, start_line = brk.end(), line
+    if pos < len(text):
+        records.append(text[pos:])
+        masked_records.append(masked[pos:])
+        starts.append(start_line)
+    return records, masked_records, starts
+
+
 class _Lines:
-    """The file's lines, split only when first needed (a big file's head suffices mostly)."""
+    """The file's records, split only when first needed (a big file's head suffices mostly).
+
+    ``head`` and ``all()`` give records as written, ``head_masked`` and ``all_masked()`` with
+    quoted fields blanked; :meth:`line` gives the physical line (1-based) of a record.
+    """
 
     def __init__(self, text):
         self.text = text
-        head = text[: 1 << 20]
-        self.head = head.splitlines()[:2000]
+        head, masked, starts = _split_records(text[: 1 << 20])
+        self.head, self.head_masked = head[:2000], masked[:2000]
+        self._head_starts = starts
         self._all = None
 
-    def all(self):
+    def _full(self):
         if self._all is None:
-            self._all = self.text.splitlines()
+            self._all = _split_records(self.text)
         return self._all
+
+    def all(self):
+        return self._full()[0]
+
+    def all_masked(self):
+        return self._full()[1]
+
+    def line(self, record):
+        """1-based physical line on which record ``record`` (0-based) starts."""
+        starts = self._head_starts
+        if starts is None:
+            return record + 1
+        if record >= len(self.head):
+            starts = self._full()[2]
+        return starts[record]
 
 
 def _read_delimited(path, text, crs, columns):
     split = _Lines(text)
-    lines = split.head
-    content = [i for i, ln in enumerate(lines) if ln.strip() and not _COMMENT_RE.match(ln)]
+    lines, masked = split.head, split.head_masked
+    content = [i for i, ln in enumerate(masked) if ln.strip() and not _COMMENT_RE.match(ln)]
     if not content:
         raise FormatError(
             "the file holds only comments or blank lines, no header nor data",
@@ -339,10 +458,10 @@ def _read_delimited(path, text, crs, columns):
             fix="export the survey again, with a header line and its data rows",
         )
     header_index = content[0]
-    sample = [lines[i] for i in content[:20]]
+    sample = [masked[i] for i in content[:20]]
     sep = _choose_separator(sample)
     names = _split_header(lines[header_index], sep)
-    _check_header(path, names, header_index + 1)
+    _check_header(path, names, split.line(header_index))
     decimal = "."
     if sep == ";" and len(content) > 1:
         data_line = lines[content[1]]
@@ -352,26 +471,33 @@ def _read_delimited(path, text, crs, columns):
         raise FormatError(
             f"the file has a header ({', '.join(names)}) but no data rows",
             path=path,
-            row=header_index + 1,
+            row=split.line(header_index),
             fix="export the survey again with its data rows",
         )
     # Scanning a big file for comment lines is costly: only when a comment mark appears at all.
+    # The rows pandas skips are records (a quoted field may span lines), as are these.
     if any(mark in text for mark in ("#", "//", "%")):
-        comment_rows = [i for i, ln in enumerate(split.all()) if _COMMENT_RE.match(ln)]
+        comment_rows = [i for i, ln in enumerate(split.all_masked()) if _COMMENT_RE.match(ln)]
     else:
         comment_rows = []
     skip = sorted({r for r in comment_rows if r > header_index} | set(range(header_index)))
+    # bytes, not text: pandas' C parser reads a byte buffer several times faster
+    data = text.encode("utf-8")
+    options = dict(
+        sep=r"\s+" if sep is None else sep,
+        skiprows=skip,
+        header=0,
+        decimal=decimal,
+        skipinitialspace=sep is not None,
+        low_memory=False,
+        engine="c",
+    )
     try:
-        table = pd.read_csv(
-            # bytes, not text: pandas' C parser reads a byte buffer several times faster
-            io.BytesIO(text.encode("utf-8")),
-            sep=r"\s+" if sep is None else sep,
-            skiprows=skip,
-            header=0,
-            decimal=decimal,
-            skipinitialspace=sep is not None,
-            low_memory=False,
-            engine="c",
+        table = pd.read_csv(io.BytesIO(data), **options)
+        table = _keep_leading_zeros(
+            table,
+            text,
+            lambda cols: pd.read_csv(io.BytesIO(data), usecols=cols, dtype=str, **options),
         )
     except (pd.errors.ParserError, ValueError) as exc:
         raise FormatError(
@@ -382,13 +508,41 @@ def _read_delimited(path, text, crs, columns):
     table.columns = names if len(names) == table.shape[1] else [str(c) for c in table.columns]
 
     def line_of(rows):
-        return _data_line_numbers(split.all(), header_index, rows)
+        return _data_line_numbers(split, header_index, rows)
 
     return _build_survey(path, table, crs, columns, line_of, fmt="delimited", parse=True)
 
 
-def _data_line_numbers(lines, header_index, rows):
-    """1-based file line numbers of the given 0-based data rows (error path only)."""
+# A field starting with a zero followed by a digit: "007", "-01" (not "0", "0.5" nor "10").
+_LEADING_ZERO_RE = re.compile(r'(?:^|[,;\t ])[ \t]*"?[-+]?0\d', re.MULTILINE)
+
+
+def _keep_leading_zeros(table, text, read_as_text):
+    """Columns of whole numbers written with leading zeros ("007": codes, IDs) stay text.
+
+    pandas would read "007" as the number 7. ``read_as_text(positions)`` reads the given
+    columns (by position) again as text; it runs only when the file holds such a field at all.
+    """
+    numeric = [
+        i
+        for i, name in enumerate(table.columns)
+        if pd.api.types.is_numeric_dtype(table[name])
+        and not pd.api.types.is_bool_dtype(table[name])
+    ]
+    if not numeric or not _LEADING_ZERO_RE.search(text):
+        return table
+    raw = read_as_text(numeric)
+    raw = raw.astype({name: str for name in raw.columns}).where(raw.notna())
+    for position, name in zip(numeric, raw.columns, strict=True):
+        values = raw[name]
+        if values.str.fullmatch(r"\s*[-+]?0\d+\s*").fillna(False).astype(bool).any():
+            table[table.columns[position]] = values.astype(object)
+    return table
+
+
+def _data_line_numbers(split, header_index, rows):
+    """1-based physical line numbers of the given 0-based data rows (error path only)."""
+    lines = split.all_masked()
     wanted = sorted(set(int(r) for r in rows))
     found = {}
     k = -1
@@ -399,7 +553,7 @@ def _data_line_numbers(lines, header_index, rows):
             continue
         k += 1
         while j < len(wanted) and wanted[j] == k:
-            found[k] = i + 1
+            found[k] = split.line(i)
             j += 1
         if j == len(wanted):
             break
@@ -715,29 +869,40 @@ def _build_survey(path, table, crs, columns, line_of, *, fmt, parse, layer_crs=N
 # --------------------------------------------------------------------------- vector
 
 
-def _read_vector(path, crs, columns):
+def _read_vector(path, crs, columns, layer=None, *, source=None):
+    if isinstance(path, bytes):
+        # bytes from a pipe: GDAL reads a GeoPackage from a named file only (without warnings)
+        import tempfile
+
+        with tempfile.TemporaryDirectory(prefix="cartgps-") as folder:
+            copy = Path(folder) / "input.gpkg"
+            copy.write_bytes(path)
+            survey = _read_vector(copy, crs, columns, layer, source=source)
+        survey.source = source
+        return survey
     import pyogrio
     import shapely
 
+    where = source or path
     try:
         layers = pyogrio.list_layers(path)
     except Exception as exc:  # pyogrio raises its own DataSourceError family
         raise FormatError(
             f"the file cannot be opened as a GeoPackage or shapefile ({exc})",
-            path=path,
+            path=where,
             fix="check the file is a complete GeoPackage or shapefile",
         ) from None
     if len(layers) == 0:
-        raise FormatError("the file holds no layer", path=path, fix="export a point layer")
+        raise FormatError("the file holds no layer", path=where, fix="export a point layer")
     point_layers = [name for name, geom in layers if geom and "point" in str(geom).lower()]
     if not point_layers:
         kinds = ", ".join(f"{name} ({geom})" for name, geom in layers)
         raise FormatError(
             f"no point layer: the layers are {kinds}",
-            path=path,
+            path=where,
             fix="export the fixes as a point layer (one point per fix)",
         )
-    layer = point_layers[0]
+    layer = _choose_layer(where, point_layers, layer)
     meta, _, geometry, field_data = pyogrio.raw.read(path, layer=layer)
     table = pd.DataFrame(
         {name: values for name, values in zip(meta["fields"], field_data, strict=True)}
@@ -745,7 +910,7 @@ def _read_vector(path, crs, columns):
     geoms = shapely.from_wkb(geometry) if geometry is not None else None
     n = len(table) if geoms is None else len(geoms)
     if geoms is None:
-        raise FormatError("the layer has no geometry", path=path, fix="export a point layer")
+        raise FormatError("the layer has no geometry", path=where, fix="export a point layer")
     types = shapely.get_type_id(geoms)
     non_point = (types != 0) & (types != -1)
     if non_point.any():
@@ -755,7 +920,7 @@ def _read_vector(path, crs, columns):
         )
         raise FormatError(
             f"layer '{layer}' holds {kind} geometries, not points",
-            path=path,
+            path=where,
             fix="export the fixes as a point layer (one point per fix)",
         )
     empty = shapely.is_missing(geoms) | shapely.is_empty(geoms)
@@ -784,7 +949,7 @@ def _read_vector(path, crs, columns):
         roles_in["elevation"] = "__z__"
     # the geometry supplies the coordinates: attribute columns named X/Lat/... are carried only
     survey = _build_survey(
-        path,
+        where,
         work,
         crs,
         roles_in,
@@ -802,3 +967,23 @@ def _read_vector(path, crs, columns):
         role: ("geometry" if name.startswith("__") else name) for role, name in survey.roles.items()
     }
     return survey
+
+
+def _choose_layer(path, point_layers, layer):
+    """The point layer to read: the one named, or the only one."""
+    names = ", ".join(f"'{name}'" for name in point_layers)
+    if layer is not None:
+        if layer not in point_layers:
+            raise FormatError(
+                f"no point layer '{layer}'; the point layers are {names}",
+                path=path,
+                fix="name one of those layers with --layer NAME (layer= in Python)",
+            )
+        return layer
+    if len(point_layers) > 1:
+        raise FormatError(
+            f"the file holds {len(point_layers)} point layers ({names}) and none was named",
+            path=path,
+            fix="choose one with --layer NAME (layer= in Python)",
+        )
+    return point_layers[0]

@@ -466,7 +466,8 @@ def test_nmea_log_with_rmc_quality0_bad_checksum_and_midnight(tmp_path):
     path.write_text("\n".join(lines) + "\n")
     survey = read_survey(path)
     assert survey.format == "nmea"
-    assert len(survey) == 4  # one row per valid-checksum GGA
+    # one row per GGA, and the bad-checksum sentence kept as a flagged row (issue 13)
+    assert len(survey) == 5
     t = survey.table
     assert list(t.columns) == [
         "time",
@@ -477,24 +478,29 @@ def test_nmea_log_with_rmc_quality0_bad_checksum_and_midnight(tmp_path):
         "hdop",
         "altitude",
         "geoid_separation",
+        "fix_problem",
+        "nmea_line",
     ]
-    assert t["time"].tolist() == [
+    assert t["time"].tolist()[:4] == [
         pd.Timestamp("2023-12-31 23:59:58", tz="UTC"),
         pd.Timestamp("2023-12-31 23:59:59", tz="UTC"),
         pd.Timestamp("2024-01-01 00:00:00", tz="UTC"),
         pd.Timestamp("2024-01-01 00:00:01", tz="UTC"),
     ]
-    assert survey.has_fix.tolist() == [True, True, False, True]
+    assert pd.isna(t["time"].iloc[4])
+    assert survey.has_fix.tolist() == [True, True, False, True, False]
+    assert t["fix_problem"].tolist() == ["", "", "quality 0", "", "bad checksum"]
+    assert t["nmea_line"].tolist() == [2, 3, 4, 5, 6]
     assert np.isnan(survey.get("latitude")[2])
     # the peer parser agrees on the positions
     for row, sentence in zip([0, 1, 3], [good[1], good[2], good[4]], strict=True):
         msg = pynmea2.parse(sentence)
         assert survey.get("latitude")[row] == pytest.approx(msg.latitude, abs=1e-12)
         assert survey.get("longitude")[row] == pytest.approx(msg.longitude, abs=1e-12)
-    np.testing.assert_allclose(t["altitude"], 75.0)
-    np.testing.assert_allclose(t["geoid_separation"], -34.0)
+    np.testing.assert_allclose(t["altitude"][:4], 75.0)
+    np.testing.assert_allclose(t["geoid_separation"][:4], -34.0)
     start = pd.Timestamp("2023-12-31 23:59:58", tz="UTC").value / 1e9
-    np.testing.assert_allclose(survey.get("time"), start + np.array([0, 1, 2, 3]))
+    np.testing.assert_allclose(survey.get("time"), start + np.array([0, 1, 2, 3, np.nan]))
 
 
 def test_nmea_without_date_gives_seconds_of_day(tmp_path):
