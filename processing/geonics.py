@@ -114,6 +114,11 @@ def read_geonics(path, data, crs):
     placed = _place_readings(counter, fix_table, crs)
     for key in ("latitude", "longitude", "altitude", "quality", "satellites", "hdop"):
         table[key] = placed[key]
+    # every reading stays a row; one placed by no fix says why (damaged GGA are no fixes)
+    east = placed["easting"]
+    has_fix = np.zeros(len(table), bool) if east is None else np.isfinite(east)
+    reason = "no GGA fix in the file" if fix_table is None else "no valid GGA fix near it"
+    table["fix_problem"] = np.where(has_fix, "", reason).astype(object)
     table.insert(table.columns.get_loc("counter_ms") + 1, "time", stamps)
     survey = gps_survey(
         path,

@@ -253,3 +253,22 @@ def test_geopackage_through_stdin(tmp_path):
     np.testing.assert_allclose(
         pyogrio.read_dataframe(out, layer="fixes")["easting_raw"], [500000.0, 500001.0, 500002.0]
     )
+
+
+def test_geonics_readings_near_a_damaged_sentence_are_kept_and_say_why(tmp_path):
+    from test_readers import em31_reading, gga, logger_records, write_r31
+
+    bad = gga("181548.00", "4530.00200")
+    bad = bad[:-2] + ("00" if not bad.endswith("00") else "11")
+    body = [
+        *logger_records(gga("181546.00", "4530.00000"), 1000),
+        em31_reading(-100, 40, 1000),
+        *logger_records(bad, 3500),
+        em31_reading(-101, 41, 3500),
+        *logger_records(gga("181551.00", "4530.00500"), 6000),
+        em31_reading(-102, 42, 6000),
+    ]
+    survey = read_survey(write_r31(tmp_path / "s.R31", body))
+    assert len(survey) == 3  # every reading is a row
+    assert survey.has_fix.tolist() == [True, False, True]
+    assert survey.table["fix_problem"].tolist() == ["", "no valid GGA fix near it", ""]
