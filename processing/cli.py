@@ -305,6 +305,8 @@ def _cmd_report(args):
         "antenna_height": args.antenna_height,
         "spacing": args.spacing,
     }
+    # a channel not named is guessed by the report from the channel names, not left out
+    params = {k: v for k, v in params.items() if not (k.endswith("_channel") and v is None)}
     html = run_report(args.survey, args.out, kernel_name=args.kernel, **params)
     print(f"report: {html}")
     return 0

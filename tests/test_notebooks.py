@@ -11,10 +11,11 @@ import papermill
 import pytest
 
 from processing.errors import SurveyError
-from processing.report import run_report
+from processing.report import REPORT_NOTEBOOK, run_report
 
 ROOT = Path(__file__).resolve().parents[1]
-NOTEBOOKS = ROOT / "notebooks"
+NOTEBOOKS = ROOT / "notebooks"  # the notebooks an analyst opens
+PACKAGE_NOTEBOOKS = ROOT / "processing" / "notebooks"  # those the package runs (package data)
 EXAMPLE = ROOT / "example_surveys" / "realistic_survey.csv"
 KERNEL = "python3"
 
@@ -47,7 +48,11 @@ def _errors(path):
     ]
 
 
-@pytest.mark.parametrize("path", sorted(NOTEBOOKS.glob("*.ipynb")), ids=lambda p: p.name)
+@pytest.mark.parametrize(
+    "path",
+    sorted([*NOTEBOOKS.glob("*.ipynb"), *PACKAGE_NOTEBOOKS.glob("*.ipynb")]),
+    ids=lambda p: p.name,
+)
 def test_notebooks_stored_without_outputs(path):
     book = nbformat.read(path, as_version=4)
     nbformat.validate(book)
@@ -56,6 +61,12 @@ def test_notebooks_stored_without_outputs(path):
             assert cell.outputs == [] and cell.execution_count is None, path.name
     tagged = [c for c in book.cells if "parameters" in c.metadata.get("tags", [])]
     assert len(tagged) == 1, f"{path.name} needs one cell tagged 'parameters'"
+
+
+def test_report_notebook_is_package_data_kept_once():
+    assert Path(str(REPORT_NOTEBOOK)) == PACKAGE_NOTEBOOKS / "survey_report.ipynb"
+    names = [p.name for p in [*NOTEBOOKS.glob("*.ipynb"), *PACKAGE_NOTEBOOKS.glob("*.ipynb")]]
+    assert len(names) == len(set(names)) >= 5  # one copy of each notebook
 
 
 def test_survey_report(tmp_path):

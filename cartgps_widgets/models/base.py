@@ -94,7 +94,7 @@ class PanelModel(HasTraits):
     """Base of the panel models: parameters, status, error, progress and staleness.
 
     Subclasses list in ``parameters`` the traits that are parameters of
-    ``notebooks/survey_report.ipynb`` (same names), and in ``depends_on`` the
+    ``processing/notebooks/survey_report.ipynb`` (same names), and in ``depends_on`` the
     :class:`WorkbenchState` entries whose change makes their result stale.
 
     Parameters

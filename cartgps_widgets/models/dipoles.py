@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 from traitlets import Any, Dict, Float, Int, Unicode
 
+from processing.channels import guess_channels
 from processing.errors import SurveyError
 
 from .base import PanelModel
@@ -14,13 +15,6 @@ __all__ = ["DipolesModel", "ALL"]
 
 #: ``selection`` value that fits every anomaly.
 ALL = -1
-
-
-def _guess(channels, words):
-    for c in channels:
-        if any(w in str(c).upper() for w in words):
-            return str(c)
-    return ""
 
 
 class DipolesModel(PanelModel):
@@ -88,11 +82,13 @@ class DipolesModel(PanelModel):
         survey = self.shared.survey
         if survey is None:
             return
+        # the report's guess (processing.channels), so a panel and the report choose alike
         channels = [str(c) for c in survey.channels]
         if self.emi_channel not in channels:
-            self.emi_channel = _guess(channels, ("EM",))
+            self.emi_channel = guess_channels(channels).emi or ""
         if self.mag_channel not in channels:
-            self.mag_channel = _guess(channels, ("MAG", "NT", "TMI"))
+            others = [c for c in channels if c != self.emi_channel]
+            self.mag_channel = guess_channels(others).mag or ""
         self.anomalies = self.fits = None
         self.windows = {}
 
