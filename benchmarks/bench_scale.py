@@ -31,8 +31,12 @@ pyogrio.write_dataframe(gdf, out, layer="fixes", driver="GPKG")
 """
 
 
-def make_survey(n_fixes, path):
-    """A boustrophedon survey of about ``n_fixes`` fixes, 50 m passes, with an EMI channel."""
+def make_survey(n_fixes, path, **options):
+    """A boustrophedon survey of about ``n_fixes`` fixes, 50 m passes, with an EMI channel.
+
+    ``options`` go to :func:`processing.simulate.realistic_survey` over the defaults here
+    (e.g. ``attitude=True``, ``terrain=...``, ``origin=...``).
+    """
     from processing.sensors import BuriedTarget, sensor_channels, target_table
     from processing.simulate import realistic_survey
 
@@ -52,16 +56,18 @@ def make_survey(n_fixes, path):
         )
         for _ in range(max(1, n_passes // 20))
     ]
-    sim = realistic_survey(
-        sigma2=1e-4,
-        seed=1,
-        n_passes=n_passes,
-        pass_length=50.0,
-        azimuth=30.0,
-        origin=(500000.0, 4400000.0),
-        detours=(),
-    )
-    world = target_table(targets, azimuth=30.0, origin=(500000.0, 4400000.0))
+    settings = {
+        "sigma2": 1e-4,
+        "seed": 1,
+        "n_passes": n_passes,
+        "pass_length": 50.0,
+        "azimuth": 30.0,
+        "origin": (500000.0, 4400000.0),
+        "detours": (),
+        **options,
+    }
+    sim = realistic_survey(**settings)
+    world = target_table(targets, azimuth=settings["azimuth"], origin=settings["origin"])
     channels = sensor_channels(sim.truth["true_easting"], sim.truth["true_northing"], world, rng)
     data = sim.data.assign(EM61=channels["EM61"].to_numpy(), operator="crew-a")
     data.to_csv(path, index=False, float_format="%.4f")

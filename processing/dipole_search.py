@@ -348,6 +348,20 @@ def _positions_problem(kind, easting, northing, upward, data, weights, direction
     return targets_of, linear, residual
 
 
+def _lm_from_centre(residual, u0, easting, northing, **options):
+    """Levenberg-Marquardt over (easting, northing, log depth) per dipole, as offsets.
+
+    MINPACK's step tolerance is relative to the size of u (``delta <= xtol · |D u|``):
+    on UTM positions (4e6 m) it stops the search centimetres from the minimum. The
+    offsets from whole metres near the data's centre make it mean what it does near 0.
+    """
+    centre = [float(np.round(0.5 * (np.min(c) + np.max(c)))) for c in (easting, northing)]
+    origin = np.tile([centre[0], centre[1], 0.0], np.size(u0) // 3)
+    result = least_squares(lambda d: residual(d + origin), u0 - origin, method="lm", **options)
+    result.x = result.x + origin
+    return result
+
+
 def candidates(
     kind,
     easting,
@@ -422,7 +436,7 @@ def candidates(
     out = []
     for i in chosen:
         u0 = np.array([trial[i, 0], trial[i, 1], math.log(trial[i, 2])])
-        u = least_squares(residual, u0, method="lm", x_scale=[0.1, 0.1, 0.2], max_nfev=20).x
+        u = _lm_from_centre(residual, u0, easting, northing, x_scale=[0.1, 0.1, 0.2], max_nfev=20).x
         target = targets_of(u)[0]
         coef = linear(target[None])[1]
         if kind == "mag":
@@ -631,8 +645,8 @@ def joint_positions(
         """Levenberg-Marquardt over every position (linear parts solved): (positions, rss)."""
         u0 = np.column_stack([positions[:, :2], np.log(positions[:, 2])]).ravel()
         r0 = residual(u0)
-        result = least_squares(
-            residual, u0, method="lm", x_scale=np.tile([0.1, 0.1, 0.2], k), max_nfev=20 * k
+        result = _lm_from_centre(
+            residual, u0, easting, northing, x_scale=np.tile([0.1, 0.1, 0.2], k), max_nfev=20 * k
         )
         if not float(result.fun @ result.fun) < float(r0 @ r0):  # it wandered: keep the start
             return positions.copy(), float(r0 @ r0)

@@ -164,8 +164,12 @@ def rts_smooth(values, *, sigma, process, reset=0.0, prior_position=1e6, prior_v
     res = _as_step_array(reset, n, "reset")
     if n == 0:
         return z.copy()
-    pos, _ = _rts_kernel(z, r, q, res, float(prior_position), float(prior_velocity))
-    return pos
+    # The state is kept relative to the first fix: at UTM northings (4e6 m) every update
+    # would otherwise round at the nanometre and the smoother depend on where the survey is.
+    known = z[np.isfinite(z)]
+    origin = float(known[0]) if known.size else 0.0
+    pos, _ = _rts_kernel(z - origin, r, q, res, float(prior_position), float(prior_velocity))
+    return pos + origin
 
 
 def robust_rts_smooth(values, *, sigma, process, reset=0.0, iterations=3, huber_k=HUBER_K):

@@ -10,7 +10,8 @@ coordinates lose their digits:
 * translation equivariance of every method of :func:`processing.correction.correct`:
   moving the input by (+50 km, +100 km) moves every output fix by exactly that, and
   the same method run on the survey moved to a local origin near 0, then moved back,
-  gives the same fixes (to 1 mm).
+  gives the same fixes (to 1 mm); and of the dipole fits and position searches, whose
+  optimisers' step tolerances are relative to the size of the parameters.
 
 ``benchmarks/bench_precision.py`` runs the same checks at 300,000 and 1,000,000 fixes.
 """
@@ -23,6 +24,9 @@ from numpy.polynomial import polynomial
 from scipy.signal import windows as signal_windows
 
 from processing.correction import HMM_ORDERS, correct
+from processing.dipole import emi_response
+from processing.dipole_fit import fit_multi
+from processing.dipole_search import candidates, joint_positions
 from processing.filters import WINDOWS, linear_predictive, lowpass
 from processing.simulate import realistic_survey
 from processing.terrain import Terrain
@@ -220,3 +224,58 @@ def test_hmm_equals_a_low_pass_run_on_each_segment_alone(utm_survey):
             order = HMM_ORDERS.get(states[member][0], 2)
             expected[member] = reference_lowpass(values[member], order, "hamming")
         assert np.max(np.abs(getattr(c, coord)[ok] - expected)) < 1e-6
+
+
+def two_emi_targets():
+    """Two EMI targets 0.9 m apart under a cart grid (coordinates relative to the site)."""
+    rng = np.random.default_rng(1)
+    e, n = np.meshgrid(np.arange(-1.5, 1.51, 0.25), np.arange(-1.5, 1.51, 0.1))
+    one = dict(m1=4.0, m2=30.0, inclination=60.0, azimuth=20.0)
+    data = emi_response(e, n, 0.4, target_easting=-0.4, target_northing=0.1, depth=0.5, **one)
+    data += emi_response(e, n, 0.4, target_easting=0.45, target_northing=0.35, depth=0.7, **one)
+    return e.ravel(), n.ravel(), data.ravel() + rng.normal(0, 0.02 * data.max(), data.size)
+
+
+def positions(result, d_east=0.0, d_north=0.0):
+    return np.array(
+        [
+            [d.parameters["target_easting"] - d_east, d.parameters["target_northing"] - d_north]
+            + [d.parameters["depth"]]
+            for d in result.dipoles
+        ]
+    )
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="open: dipole_fit's first-stage Levenberg-Marquardt (xtol=1e-6, relative to |x|) "
+    "stops every start after one step at UTM positions; optimising offsets from a local "
+    "origin fixes this test but changes test_dipole_search::"
+    "test_fits_reach_the_global_minimum_on_inclined_targets, tuned under the trap (its "
+    "6th target then finds a lower-misfit minimum 0.4 m deeper, as it does near (0, 0))",
+)
+def test_multi_dipole_fit_at_utm_coordinates_equals_the_fit_near_the_origin():
+    """Relative step tolerances on UTM-sized positions stop every start after one step.
+
+    The same two targets at (4e5, 4.2e6) come out as three dipoles; near (0, 0), as two.
+    """
+    e, n, data = two_emi_targets()
+    near = fit_multi("emi", e, n, 0.4, data, max_dipoles=3)
+    far = fit_multi("emi", e + UTM_ORIGIN[0], n + UTM_ORIGIN[1], 0.4, data, max_dipoles=3)
+    assert far.n_dipoles == near.n_dipoles == 2
+    np.testing.assert_allclose(positions(far, *UTM_ORIGIN), positions(near), atol=1e-6)
+
+
+def test_dipole_position_search_is_translation_equivariant():
+    e, n, data = two_emi_targets()
+    up = np.full(e.size, 0.4)
+    seeds = np.array([(-0.5, 0.3, 0.4), (0.1, 0.2, 0.5)])
+    near = candidates("emi", e, n, up, data, (0.0, 0.0))[0]
+    far = candidates("emi", e + UTM_ORIGIN[0], n + UTM_ORIGIN[1], up, data, UTM_ORIGIN)[0]
+    np.testing.assert_allclose(far[:3] - [*UTM_ORIGIN, 0.0], near[:3], atol=1e-6)
+    joint_near = np.asarray(joint_positions("emi", e, n, up, data, seeds)[0])
+    moved_seeds = seeds + [*UTM_ORIGIN, 0.0]
+    joint_far = np.asarray(
+        joint_positions("emi", e + UTM_ORIGIN[0], n + UTM_ORIGIN[1], up, data, moved_seeds)[0]
+    )
+    np.testing.assert_allclose(joint_far - [*UTM_ORIGIN, 0.0], joint_near, atol=1e-6)
