@@ -496,7 +496,7 @@ def _read_delimited(path, text, crs, columns):
         table = pd.read_csv(io.BytesIO(data), **options)
         table = _keep_leading_zeros(
             table,
-            text,
+            data,
             lambda cols: pd.read_csv(io.BytesIO(data), usecols=cols, dtype=str, **options),
         )
     except (pd.errors.ParserError, ValueError) as exc:
@@ -513,23 +513,43 @@ def _read_delimited(path, text, crs, columns):
     return _build_survey(path, table, crs, columns, line_of, fmt="delimited", parse=True)
 
 
-# A field starting with a zero followed by a digit: "007", "-01" (not "0", "0.5" nor "10").
-_LEADING_ZERO_RE = re.compile(r'(?:^|[,;\t ])[ \t]*"?[-+]?0\d', re.MULTILINE)
+# Bytes after which a field's first character may follow (a separator, a line break, a quote, a
+# sign): a zero there followed by a digit starts "007", "-01" (not "0", "0.5" nor "10").
+_FIELD_START = np.zeros(256, dtype=bool)
+_FIELD_START[list(b",;\t \n\r\"+-")] = True
 
 
-def _keep_leading_zeros(table, text, read_as_text):
+def _may_hold_leading_zeros(data):
+    """Whether the bytes hold a field like "007" (vectorised: 0.2 s for 50 MB)."""
+    arr = np.frombuffer(data, dtype=np.uint8)
+    if arr.size < 2:
+        return False
+    zero = np.flatnonzero(arr[:-1] == 0x30)  # look around the zeros only
+    after = arr[zero + 1]
+    zero = zero[(after >= 0x30) & (after <= 0x39)]
+    if zero.size and zero[0] == 0:
+        return True
+    return bool(_FIELD_START[arr[zero[zero > 0] - 1]].any())
+
+
+def _keep_leading_zeros(table, data, read_as_text):
     """Columns of whole numbers written with leading zeros ("007": codes, IDs) stay text.
 
     pandas would read "007" as the number 7. ``read_as_text(positions)`` reads the given
-    columns (by position) again as text; it runs only when the file holds such a field at all.
+    columns (by position) again as text; it runs only when some column holds whole numbers
+    and the file holds such a field at all.
     """
-    numeric = [
-        i
-        for i, name in enumerate(table.columns)
-        if pd.api.types.is_numeric_dtype(table[name])
-        and not pd.api.types.is_bool_dtype(table[name])
-    ]
-    if not numeric or not _LEADING_ZERO_RE.search(text):
+    numeric = []
+    for i, name in enumerate(table.columns):
+        col = table[name]
+        if pd.api.types.is_integer_dtype(col) and not pd.api.types.is_bool_dtype(col):
+            numeric.append(i)
+        elif pd.api.types.is_float_dtype(col):
+            values = col.to_numpy(float)
+            values = values[np.isfinite(values)]
+            if values.size and np.all(values == np.round(values)):
+                numeric.append(i)
+    if not numeric or not _may_hold_leading_zeros(data):
         return table
     raw = read_as_text(numeric)
     raw = raw.astype({name: str for name in raw.columns}).where(raw.notna())
