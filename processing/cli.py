@@ -19,6 +19,13 @@ import argparse
 import sys
 from pathlib import Path
 
+from ._validation import (
+    check_correct_options,
+    check_geopackage_output,
+    check_layer_columns,
+    check_process_options,
+    check_report_options,
+)
 from .errors import SurveyError
 from .survey import ROLES
 
@@ -34,20 +41,13 @@ def _positive_int(text):
     return value
 
 
-def _positive_float(text):
-    value = float(text)
-    if not value > 0:
-        raise argparse.ArgumentTypeError(f"must be a number > 0, got {text}")
-    return value
-
-
 def _tilt_options(parser):
     parser.add_argument(
         "--antenna-height",
-        type=_nonnegative_float,
+        type=float,
         default=None,
         metavar="M",
-        help="GPS antenna height above the ground point along the mast (m)",
+        help="GPS antenna height above the ground point along the mast (m, 0 to 5)",
     )
     parser.add_argument(
         "--antenna-offset",
@@ -62,7 +62,7 @@ def _job_options(p):
     p.add_argument("--emi-channel", default=None, metavar="C", help="EMI channel (mV)")
     p.add_argument(
         "--emi-height",
-        type=_nonnegative_float,
+        type=float,
         default=0.4,
         metavar="M",
         help="EMI sensor height above the ground (m, default 0.4)",
@@ -70,7 +70,7 @@ def _job_options(p):
     p.add_argument("--mag-channel", default=None, metavar="C", help="total-field channel (nT)")
     p.add_argument(
         "--mag-height",
-        type=_nonnegative_float,
+        type=float,
         default=0.3,
         metavar="M",
         help="magnetometer height above the ground (m, default 0.3)",
@@ -91,7 +91,7 @@ def _job_options(p):
     )
     p.add_argument(
         "--spacing",
-        type=_positive_float,
+        type=float,
         default=0.1,
         metavar="M",
         help="grid cell size (m, default 0.1)",
@@ -167,10 +167,15 @@ def _cmd_correct(args):
     from .export import write_geopackage
     from .readers import read_survey
 
+    options = _correct_options(args)
+    check_correct_options(**options)
+    check_geopackage_output(args.out, overwrite=args.overwrite)
     _check_new_output(args.out, args.overwrite, args.survey)
     survey = read_survey(
         args.survey, crs=args.crs, columns=_columns_from(args) or None, layer=args.layer
     )
+    check_correct_options(survey, **options)
+    check_layer_columns(survey)
     correction = correct(
         survey,
         method=args.method,
@@ -199,13 +204,23 @@ def _cmd_process(args):
     from .readers import read_survey
 
     single = len(args.survey) == 1 and Path(args.survey[0]).is_file()
+    # a campaign without a channel corrects positions only
+    check_process_options(
+        require_channel=single and not args.scheduler,
+        path=args.survey[0] if single else None,
+        **_process_options(args),
+    )
     if not single or args.scheduler:
         return _cmd_campaign(args)
+    channels = [c for c in (args.emi_channel, args.mag_channel) if c is not None]
+    check_geopackage_output(args.out, channels, overwrite=args.overwrite)
     source = args.survey[0]
     _check_new_output(args.out, args.overwrite, source)
     survey = read_survey(
         source, crs=args.crs, columns=_columns_from(args) or None, layer=args.layer
     )
+    check_layer_columns(survey)
+    check_process_options(survey, **_process_options(args))
     result = process_survey(
         survey,
         emi_channel=args.emi_channel,
@@ -235,6 +250,16 @@ def _cmd_process(args):
         f"{len(result.anomalies)} anomalies, {len(result.fits)} dipole fits; wrote {out}"
     )
     return 0
+
+
+def _correct_options(args):
+    return {
+        "method": args.method,
+        "order": args.order,
+        "window": args.window,
+        "antenna_height": args.antenna_height,
+        "antenna_offset": args.antenna_offset,
+    }
 
 
 def _process_options(args):
@@ -305,6 +330,8 @@ def _cmd_report(args):
         "antenna_height": args.antenna_height,
         "spacing": args.spacing,
     }
+    # refused before the survey is read (run_report checks the rest before its kernel)
+    check_report_options(**params)
     # a channel not named is guessed by the report from the channel names, not left out
     params = {k: v for k, v in params.items() if not (k.endswith("_channel") and v is None)}
     html = run_report(args.survey, args.out, kernel_name=args.kernel, **params)
@@ -433,10 +460,10 @@ def build_parser():
     _job_options(p)
     p.add_argument(
         "--antenna-height",
-        type=_nonnegative_float,
+        type=float,
         default=None,
         metavar="M",
-        help="GPS antenna height above the ground point along the mast (m)",
+        help="GPS antenna height above the ground point along the mast (m, 0 to 5)",
     )
     p.add_argument("--kernel", default="python3", help="Jupyter kernel name (default python3)")
     p.set_defaults(func=_cmd_report)

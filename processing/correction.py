@@ -13,6 +13,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from . import filters
+from ._validation import check_correct_options
 from .errors import SurveyError
 from .smoother import adaptive_track_smooth
 from .survey import ATTITUDE_ROLES as ATTITUDE
@@ -219,6 +220,14 @@ def correct(
     >>> c.method, c.easting.round(3).tolist()
     ('lpf', [0.0, 0.06, 0.11, 0.16, 0.2])
     """
+    check_correct_options(
+        survey,
+        method=method,
+        order=order,
+        window=window,
+        antenna_height=antenna_height,
+        antenna_offset=antenna_offset,
+    )
     resolved = _resolve(method, survey, antenna_height)
     params = {"method": resolved, "requested_method": method}
     if resolved == "raw":

@@ -15,6 +15,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ._validation import MAX_GRID_CELLS, check_grid_area
 from .errors import SurveyError
 
 __all__ = ["GRID_METHODS", "DEFAULT_MAX_DISTANCE", "NODATA", "Grid", "grid"]
@@ -175,6 +176,9 @@ def grid(
             fix="check the channel name and that the survey has fixes",
         )
     e, n, v = e[ok], n[ok], v[ok]
+    if method != "nearest":
+        # Delaunay needs triangles: points at one spot or on one line would crash Qhull
+        check_grid_area(e, n, spacing)
     if region is None:
         west = np.floor(e.min() / spacing) * spacing
         east = np.ceil(e.max() / spacing) * spacing
@@ -184,7 +188,7 @@ def grid(
         west, east, south, north = (float(b) for b in region)
     ncol = int(round((east - west) / spacing)) + 1
     nrow = int(round((north - south) / spacing)) + 1
-    if ncol * nrow > 50_000_000:
+    if ncol * nrow > MAX_GRID_CELLS:
         raise SurveyError(
             f"a {spacing} m grid over this survey would have {ncol * nrow:,} cells",
             fix="choose a larger --spacing",

@@ -11,7 +11,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import pandas as pd
 
-from .errors import ColumnError, SurveyError
+from ._validation import check_process_options
 from .gridding import Grid
 from .targets import background_level
 
@@ -117,22 +117,8 @@ class ProcessResult:
 
 
 def _channel_values(survey, channel):
-    if channel not in survey.table.columns:
-        raise ColumnError(
-            f"the survey has no channel '{channel}'",
-            path=survey.source,
-            column=channel,
-            fix=f"choose one of: {', '.join(map(str, survey.channels)) or '(no numeric channel)'}",
-        )
-    values = pd.to_numeric(survey.table[channel], errors="coerce").to_numpy(float)
-    if np.isfinite(values).sum() < 10:
-        raise ColumnError(
-            f"channel '{channel}' has fewer than 10 numeric readings",
-            path=survey.source,
-            column=channel,
-            fix="check the channel name",
-        )
-    return values
+    """A channel's readings as floats (checked by :func:`check_process_options`)."""
+    return pd.to_numeric(survey.table[channel], errors="coerce").to_numpy(float)
 
 
 def _groups(easting, northing, radius):
@@ -594,24 +580,36 @@ def process_survey(
         ``fits`` also has ``anomaly_id`` (the pick whose window fitted it),
         ``offset`` (m from that pick) and ``reliable`` (coherence at least
         :data:`MIN_COHERENCE` and converged).
+
+    Raises
+    ------
+    processing.errors.SurveyError
+        Before any work, for options the survey cannot take
+        (:func:`processing._validation.check_process_options`): a channel that is
+        missing, not numeric, a coordinate, time, line or attitude column, or both
+        channels at once; heights, field angles or antenna geometry outside their
+        plausible ranges; a spacing the survey's extent cannot take; fixes that cover
+        no area (at one point or along one line), which no grid can be made of.
     """
     from .correction import correct
     from .gridding import grid
     from .targets import noise_level, pick
 
     report = progress if callable(progress) else (lambda fraction, message: None)
-    if emi_channel is None and mag_channel is None:
-        raise SurveyError(
-            "no channel to process",
-            path=survey.source,
-            fix="name --emi-channel and/or --mag-channel",
-        )
-    if mag_channel is not None and (field_inclination is None or field_declination is None):
-        raise SurveyError(
-            "a magnetic channel needs the Earth's field direction",
-            path=survey.source,
-            fix="give --field-inclination DEG and --field-declination DEG",
-        )
+    # everything that can be checked is checked before the work starts
+    check_process_options(
+        survey,
+        emi_channel=emi_channel,
+        emi_height=emi_height,
+        mag_channel=mag_channel,
+        mag_height=mag_height,
+        field_inclination=field_inclination,
+        field_declination=field_declination,
+        spacing=spacing,
+        method=method,
+        antenna_height=antenna_height,
+        antenna_offset=antenna_offset,
+    )
     report(0.0, "correcting positions")
     correction = correct(
         survey, method, antenna_height=antenna_height, antenna_offset=antenna_offset

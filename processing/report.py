@@ -424,6 +424,7 @@ def run_report(survey_path, out_dir, *, kernel_name="python3", notebook=None, **
             f"the report needs papermill and nbconvert ({err.name} is not installed)",
             fix="pip install 'cartgps[widgets]'",
         ) from err
+    from ._validation import check_report_options
     from .readers import read_survey
 
     survey_path = Path(survey_path).resolve()
@@ -433,7 +434,8 @@ def run_report(survey_path, out_dir, *, kernel_name="python3", notebook=None, **
         if out_dir == survey_path or out_dir.is_file():
             raise OutputError("the output folder is a file", path=out_dir, fix="give a folder")
         # a survey that cannot be read fails here, before a kernel starts or a file is made
-        read_survey(survey_path, crs=params.get("crs", _default(notebook, "crs")))
+        survey = read_survey(survey_path, crs=params.get("crs", _default(notebook, "crs")))
+        check_report_options(survey, **params)
         out_dir.mkdir(parents=True, exist_ok=True)
         executed = out_dir / "survey_report.ipynb"
         parameters = {"survey_path": str(survey_path), "out_dir": str(out_dir), **params}

@@ -1,0 +1,574 @@
+"""The one home of argument checks: options and parameters checked before any work starts.
+
+The command (:mod:`processing.cli`), :func:`processing.correct` and
+:func:`processing.pipeline.process_survey` all call these, so a Python user gets the
+same message as a shell user, and the command can refuse a bad run before it reads,
+corrects or grids anything. Every check raises a :class:`processing.errors.SurveyError`
+subclass naming the file (when a survey is concerned), the option (as the command
+spells it and as the Python parameter), the rule and the fix.
+
+The plausible ranges below are those of a cart: anything outside them is a unit
+mistake (cm for m) or a typo, never a real set-up.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .errors import ColumnError, SurveyError, ValueRangeError
+
+__all__ = [
+    "ANTENNA_HEIGHT_RANGE",
+    "ANTENNA_OFFSET_LIMIT",
+    "FIELD_DECLINATION_RANGE",
+    "FIELD_INCLINATION_RANGE",
+    "GEOPACKAGE_MAX_COLUMNS",
+    "MAX_GRID_CELLS",
+    "ORDER_METHODS",
+    "SENSOR_HEIGHT_RANGE",
+    "check_correct_options",
+    "check_geopackage_output",
+    "check_grid_area",
+    "check_layer_columns",
+    "check_process_options",
+    "check_report_options",
+]
+
+#: Height (m) of the GPS antenna above the ground point along a cart's mast.
+ANTENNA_HEIGHT_RANGE = (0.0, 5.0)
+#: Largest further antenna offset (m) forward, left or up in the cart frame.
+ANTENNA_OFFSET_LIMIT = 5.0
+#: Height (m) of an EMI coil or a magnetometer above the ground on a cart.
+SENSOR_HEIGHT_RANGE = (0.0, 3.0)
+#: Earth's field inclination (degrees, positive down).
+FIELD_INCLINATION_RANGE = (-90.0, 90.0)
+#: Earth's field declination (degrees east of north).
+FIELD_DECLINATION_RANGE = (-180.0, 180.0)
+#: Most cells of one grid (about 200 MB of float32, plus the interpolation's work arrays).
+MAX_GRID_CELLS = 50_000_000
+#: Columns of one GeoPackage table, fid and geometry included (SQLite's default
+#: SQLITE_MAX_COLUMN, which GDAL's GeoPackage driver enforces).
+GEOPACKAGE_MAX_COLUMNS = 2000
+#: The correction methods that use a filter order.
+ORDER_METHODS = ("lpf", "linear-predictive")
+
+# How the command spells each parameter, for messages that serve both audiences.
+_OPTION = {
+    "antenna_height": "--antenna-height",
+    "antenna_offset": "--antenna-offset",
+    "emi_height": "--emi-height",
+    "mag_height": "--mag-height",
+    "field_inclination": "--field-inclination",
+    "field_declination": "--field-declination",
+    "spacing": "--spacing",
+    "order": "--order",
+    "emi_channel": "--emi-channel",
+    "mag_channel": "--mag-channel",
+}
+
+
+def _named(parameter):
+    """'--antenna-height (antenna_height)': the option and the Python parameter."""
+    return f"{_OPTION[parameter]} ({parameter})"
+
+
+def _number(parameter, value):
+    """The value as a finite float, or a SurveyError naming the parameter."""
+    if isinstance(value, bool) or isinstance(value, str):
+        number = np.nan
+    else:
+        try:
+            number = float(value)
+        except (TypeError, ValueError):
+            number = np.nan
+    if not np.isfinite(number):
+        raise ValueRangeError(
+            f"{_named(parameter)} must be a finite number, got {value!r}",
+            fix=f"give {_OPTION[parameter]} a number",
+        )
+    return number
+
+
+def _in_range(parameter, value, limits, unit, what, example):
+    number = _number(parameter, value)
+    low, high = limits
+    if not low <= number <= high:
+        raise ValueRangeError(
+            f"{_named(parameter)} {number:g} {unit} is outside {low:g} to {high:g} {unit}, "
+            f"the plausible range of {what}",
+            fix=f"give it in {unit} (e.g. {_OPTION[parameter]} {example})",
+        )
+    return number
+
+
+def _check_antenna(antenna_height, antenna_offset):
+    if antenna_height is not None:
+        _in_range(
+            "antenna_height",
+            antenna_height,
+            ANTENNA_HEIGHT_RANGE,
+            "m",
+            "a GPS antenna's height above the ground on a cart's mast",
+            "1.2",
+        )
+    if antenna_offset is None:
+        return
+    if antenna_height is None:
+        raise SurveyError(
+            f"{_named('antenna_offset')} is given without {_named('antenna_height')}: "
+            "the offset is measured from the mast, whose height is unknown",
+            fix="give --antenna-height M as well, or drop --antenna-offset",
+        )
+    parts = (
+        antenna_offset.replace(" ", "").split(",")
+        if isinstance(antenna_offset, str)
+        else list(np.ravel(np.asarray(antenna_offset, dtype=object)))
+    )
+    try:
+        values = [float(p) for p in parts]
+    except (TypeError, ValueError):
+        values = []
+    if len(values) != 3:
+        raise SurveyError(
+            f"{_named('antenna_offset')} {antenna_offset!r} is not three numbers FWD,LEFT,UP",
+            fix="write it like --antenna-offset 0.3,0,0.1 (metres)",
+        )
+    if not all(np.isfinite(v) and abs(v) <= ANTENNA_OFFSET_LIMIT for v in values):
+        raise ValueRangeError(
+            f"{_named('antenna_offset')} {antenna_offset!r} has a part beyond "
+            f"±{ANTENNA_OFFSET_LIMIT:g} m, more than a cart's antenna is ever off its mast",
+            fix="give the offsets forward, left and up in metres (e.g. --antenna-offset 0.1,0,0)",
+        )
+
+
+def _check_order(method, order, survey=None):
+    if order is None:
+        return
+    from .correction import DEFAULT_ORDER
+
+    if method not in ORDER_METHODS:
+        raise SurveyError(
+            f"{_named('order')} {order!r} is used only by --method "
+            f"{' or '.join(ORDER_METHODS)}; --method {method} would ignore it",
+            path=getattr(survey, "source", None),
+            fix="add --method lpf (or linear-predictive), or drop --order "
+            f"(their default is {DEFAULT_ORDER})",
+        )
+    if isinstance(order, bool) or not isinstance(order, (int, np.integer)) or order < 0:
+        raise SurveyError(
+            f"{_named('order')} must be a whole number >= 0, got {order!r}",
+            fix="pass e.g. --order 6",
+        )
+    if method == "lpf" and order % 2:
+        raise SurveyError(
+            f"the low-pass filter {_named('order')} must be even (k+1 taps, centred), got {order}",
+            fix=f"use --order {order - 1} or {order + 1}",
+        )
+    if survey is not None and order + 1 > survey.n_fixes:
+        # the filter of order k spans k+1 fixes; beyond the survey it is never that filter
+        most = survey.n_fixes - 1
+        if method == "lpf":
+            most -= most % 2
+        raise SurveyError(
+            f"--order {order} (order) needs {order + 1} fixes in one window, but the survey "
+            f"has {survey.n_fixes} fixes",
+            path=survey.source,
+            fix=f"use --order {most} or less",
+        )
+
+
+def check_correct_options(
+    survey=None,
+    *,
+    method="auto",
+    order=None,
+    window="rectangular",
+    antenna_height=None,
+    antenna_offset=None,
+):
+    """Check the options of a position correction, before it runs.
+
+    Parameters
+    ----------
+    survey : Survey, optional
+        With a survey, also the checks that need it (the order against its fixes).
+    method, order, window, antenna_height, antenna_offset
+        As :func:`processing.correct` takes them.
+
+    Raises
+    ------
+    processing.errors.SurveyError
+
+    Examples
+    --------
+    >>> check_correct_options(method="lpf", order=6, antenna_height=1.2)
+    >>> check_correct_options(antenna_height=1e6)
+    Traceback (most recent call last):
+    ...
+    processing.errors.ValueRangeError: --antenna-height (antenna_height) 1e+06 m is outside \
+0 to 5 m, the plausible range of a GPS antenna's height above the ground on a cart's mast. \
+Fix: give it in m (e.g. --antenna-height 1.2).
+    """
+    from .correction import METHODS
+    from .filters import WINDOWS
+
+    if method not in METHODS:
+        raise SurveyError(
+            f"unknown correction method {method!r}",
+            path=getattr(survey, "source", None),
+            fix=f"choose one of {', '.join(METHODS)}",
+        )
+    if window not in WINDOWS:
+        raise SurveyError(f"unknown window {window!r}", fix=f"choose one of {', '.join(WINDOWS)}")
+    _check_order(method, order, survey)
+    _check_antenna(antenna_height, antenna_offset)
+
+
+def _principal_extents(easting, northing):
+    """Extents (m) of points along their major and minor principal axes."""
+    xy = np.column_stack([easting, northing])
+    if len(xy) == 0:
+        return 0.0, 0.0
+    centred = xy - xy.mean(axis=0)  # local origin: UTM-sized squares would lose the width
+    scale = float(np.max(np.abs(centred)))
+    if scale == 0:
+        return 0.0, 0.0
+    centred /= scale
+    _, axes = np.linalg.eigh(centred.T @ centred)
+    along = centred @ axes  # columns: minor then major axis (eigh sorts ascending)
+    width, length = (float(v) * scale for v in np.ptp(along, axis=0))
+    return length, width
+
+
+def check_grid_area(easting, northing, spacing, *, path=None):
+    """Refuse points that cover no area: all at one point, or along one line.
+
+    A grid needs fixes spread at least one cell across in both directions:
+    interpolation (Delaunay) has no triangle to fill otherwise.
+
+    Parameters
+    ----------
+    easting, northing : array_like
+        Positions (m); NaN are left out.
+    spacing : float
+        Grid cell size (m).
+    path : str or Path, optional
+        The survey file, for the message.
+
+    Raises
+    ------
+    processing.errors.ValueRangeError
+
+    Examples
+    --------
+    >>> check_grid_area([0.0, 1.0, 0.0], [0.0, 0.0, 1.0], 0.1)
+    >>> check_grid_area([0.0, 1.0, 2.0], [0.0, 1.0, 2.0], 0.1)
+    Traceback (most recent call last):
+    ...
+    processing.errors.ValueRangeError: the 3 fixes lie along one line (2.83 m long, 0 m \
+across): a grid needs fixes spread over an area at least one cell (0.1 m) across. Fix: survey \
+more than one pass, or use `cartgps correct` for the positions alone.
+    """
+    e = np.asarray(easting, float).ravel()
+    n = np.asarray(northing, float).ravel()
+    ok = np.isfinite(e) & np.isfinite(n)
+    length, width = _principal_extents(e[ok], n[ok])
+    if width >= spacing:
+        return
+    count = int(ok.sum())
+    if length < spacing:
+        where = (
+            "are all at one point (the cart never moved)"
+            if length == 0
+            else f"all lie within {length:.3g} m"
+        )
+        fix = "survey over an area, or use `cartgps correct` for the positions alone"
+        if length > 0:
+            fix = f"choose a --spacing under {length:.3g} m, or " + fix
+    else:
+        where = f"lie along one line ({length:.3g} m long, {width:.3g} m across)"
+        fix = "survey more than one pass, or use `cartgps correct` for the positions alone"
+    raise ValueRangeError(
+        f"the {count} fixes {where}: a grid needs fixes spread over an area at least one "
+        f"cell ({spacing:g} m) across",
+        path=path,
+        fix=fix,
+    )
+
+
+def _check_spacing(spacing, survey=None):
+    spacing = _number("spacing", spacing)
+    if not spacing > 0:
+        raise ValueRangeError(
+            f"{_named('spacing')} must be > 0 m, got {spacing:g}", fix="pass e.g. --spacing 0.1"
+        )
+    if survey is None:
+        return spacing
+    e, n = survey.easting[survey.has_fix], survey.northing[survey.has_fix]
+    width, height = float(np.ptp(e)), float(np.ptp(n))
+    if spacing >= max(width, height):
+        raise ValueRangeError(
+            f"{_named('spacing')} {spacing:g} m is not smaller than the survey "
+            f"({width:.3g} m by {height:.3g} m): its grid would have hardly a cell",
+            path=survey.source,
+            fix="give the cell size in metres, a fraction of the pass spacing (e.g. --spacing 0.1)",
+        )
+    cells = (np.floor(width / spacing) + 2) * (np.floor(height / spacing) + 2)
+    if cells > MAX_GRID_CELLS:
+        least = np.sqrt(width * height / MAX_GRID_CELLS)
+        raise ValueRangeError(
+            f"a {spacing:g} m grid over this survey ({width:.3g} m by {height:.3g} m) "
+            f"would have {cells:,.0f} cells, more than {MAX_GRID_CELLS:,}",
+            path=survey.source,
+            fix=f"choose a --spacing of at least {least:.2g} m",
+        )
+    return spacing
+
+
+def _check_sensors(emi_height, mag_height, field_inclination, field_declination):
+    _in_range("emi_height", emi_height, SENSOR_HEIGHT_RANGE, "m", "an EMI coil on a cart", "0.4")
+    _in_range("mag_height", mag_height, SENSOR_HEIGHT_RANGE, "m", "a magnetometer on a cart", "0.3")
+    if field_inclination is not None:
+        _in_range(
+            "field_inclination",
+            field_inclination,
+            FIELD_INCLINATION_RANGE,
+            "degrees",
+            "an inclination (positive down)",
+            "65",
+        )
+    if field_declination is not None:
+        _in_range(
+            "field_declination",
+            field_declination,
+            FIELD_DECLINATION_RANGE,
+            "degrees",
+            "a declination (east of north)",
+            "2",
+        )
+
+
+def _check_distinct(emi_channel, mag_channel, path=None):
+    if emi_channel is not None and emi_channel == mag_channel:
+        raise ColumnError(
+            "one column is given as both the EMI and the magnetic channel (one of the two "
+            "grids would be lost)",
+            path=path,
+            column=emi_channel,
+            fix="give --emi-channel and --mag-channel a column each",
+        )
+
+
+def _check_channels(survey, emi_channel, mag_channel):
+    """Each channel a numeric sensor column of the survey, never a role's, never both."""
+    _check_distinct(emi_channel, mag_channel, survey.source)
+    role_of = {column: role for role, column in survey.roles.items()}
+    choices = ", ".join(map(str, survey.channels)) or "(no numeric channel)"
+    for parameter, channel in (("emi_channel", emi_channel), ("mag_channel", mag_channel)):
+        if channel is None:
+            continue
+        if channel in role_of:
+            raise ColumnError(
+                f"{_named(parameter)} names the survey's {role_of[channel]} column, "
+                "which is not a sensor channel",
+                path=survey.source,
+                column=channel,
+                fix=f"choose one of: {choices}",
+            )
+        if channel not in survey.table.columns:
+            raise ColumnError(
+                f"the survey has no channel '{channel}'",
+                path=survey.source,
+                column=channel,
+                fix=f"choose one of: {choices}",
+            )
+        values = np.asarray(_numeric(survey.table[channel]), float)
+        if np.isfinite(values).sum() < 10:
+            raise ColumnError(
+                f"channel '{channel}' has fewer than 10 numeric readings",
+                path=survey.source,
+                column=channel,
+                fix=f"check the channel name; the numeric channels are: {choices}",
+            )
+
+
+def _numeric(column):
+    import pandas as pd
+
+    return pd.to_numeric(column, errors="coerce").to_numpy(float)
+
+
+def check_process_options(
+    survey=None,
+    *,
+    emi_channel=None,
+    emi_height=0.4,
+    mag_channel=None,
+    mag_height=0.3,
+    field_inclination=None,
+    field_declination=None,
+    spacing=0.1,
+    method="auto",
+    antenna_height=None,
+    antenna_offset=None,
+    require_channel=True,
+    require_field=True,
+    path=None,
+):
+    """Check the options of :func:`processing.pipeline.process_survey`, before it runs.
+
+    Parameters
+    ----------
+    survey : Survey, optional
+        With a survey, also the checks that need it: the channels exist, are
+        numeric and fill no role; the spacing fits the survey's extent; the fixes
+        cover an area (see :func:`check_grid_area`).
+    emi_channel, emi_height, mag_channel, mag_height, field_inclination, \
+field_declination, spacing, method, antenna_height, antenna_offset
+        As :func:`processing.pipeline.process_survey` takes them.
+    require_channel : bool
+        Whether a channel is required (a campaign without one corrects positions only;
+        the report chooses channels itself).
+    require_field : bool
+        Whether a magnetic channel needs the field direction given (the report
+        chooses it itself).
+    path : str or Path, optional
+        The survey file, for the messages, when the survey is not read yet.
+
+    Raises
+    ------
+    processing.errors.SurveyError
+
+    Examples
+    --------
+    >>> check_process_options(emi_channel="EM61", spacing=0.1)
+    >>> check_process_options(mag_channel="MAG", field_inclination=95, field_declination=2)
+    Traceback (most recent call last):
+    ...
+    processing.errors.ValueRangeError: --field-inclination (field_inclination) 95 degrees is \
+outside -90 to 90 degrees, the plausible range of an inclination (positive down). Fix: give it \
+in degrees (e.g. --field-inclination 65).
+    """
+    source = getattr(survey, "source", path)
+    if require_channel and emi_channel is None and mag_channel is None:
+        raise SurveyError(
+            "no channel to process", path=source, fix="name --emi-channel and/or --mag-channel"
+        )
+    _check_sensors(emi_height, mag_height, field_inclination, field_declination)
+    if (
+        require_field
+        and mag_channel is not None
+        and (field_inclination is None or field_declination is None)
+    ):
+        raise SurveyError(
+            "a magnetic channel needs the Earth's field direction",
+            path=source,
+            fix="give --field-inclination DEG and --field-declination DEG",
+        )
+    check_correct_options(
+        survey, method=method, antenna_height=antenna_height, antenna_offset=antenna_offset
+    )
+    spacing = _check_spacing(spacing)
+    _check_distinct(emi_channel, mag_channel, source)
+    if survey is None:
+        return
+    _check_channels(survey, emi_channel, mag_channel)
+    if emi_channel is not None or mag_channel is not None:
+        check_grid_area(survey.easting, survey.northing, spacing, path=source)
+        _check_spacing(spacing, survey)
+
+
+def check_report_options(survey=None, **options):
+    """Check the report's options: those of :func:`check_process_options`, channels optional.
+
+    Options the report takes but :func:`check_process_options` does not (``crs``) are
+    left to the report. The report picks channels and the field direction itself where
+    none are given, and reports positions alone where nothing can be gridded, so only the
+    options given are checked, and the survey's area is not required.
+
+    Examples
+    --------
+    >>> check_report_options(antenna_height=1.2)
+    """
+    known = set(_OPTION) - {"order"} | {"method"}
+    given = {k: v for k, v in options.items() if k in known and v is not None}
+    check_process_options(None, require_channel=False, require_field=False, **given)
+    if survey is not None:
+        _check_channels(survey, given.get("emi_channel"), given.get("mag_channel"))
+        if "spacing" in given:
+            _check_spacing(given["spacing"], survey)
+
+
+def check_geopackage_output(path, channels=(), *, overwrite=False):
+    """Refuse, before the work, an output that :func:`processing.write_geopackage` would refuse.
+
+    The name must end in ``.gpkg``, and without ``overwrite`` no grid GeoTIFF of the
+    given channels (``<stem>_grid_<channel>.tif``) may exist beside it.
+
+    Parameters
+    ----------
+    path : str or Path
+        The output GeoPackage.
+    channels : sequence of str
+        The channels that will be gridded.
+    overwrite : bool
+        Whether existing outputs may be replaced.
+
+    Raises
+    ------
+    processing.errors.OutputError
+
+    Examples
+    --------
+    >>> check_geopackage_output("survey.csv")
+    Traceback (most recent call last):
+    ...
+    processing.errors.OutputError: survey.csv: the output must be a GeoPackage. Fix: give a \
+file name ending in .gpkg.
+    """
+    from pathlib import Path
+
+    from .errors import OutputError
+    from .export import grid_table_name
+
+    path = Path(path)
+    if path.suffix.lower() != ".gpkg":
+        raise OutputError(
+            "the output must be a GeoPackage", path=path, fix="give a file name ending in .gpkg"
+        )
+    for channel in channels:
+        car = path.with_name(f"{path.stem}_{grid_table_name(channel)}.tif")
+        if car.exists() and not overwrite:
+            raise OutputError(
+                "a grid GeoTIFF of this output exists already",
+                path=car,
+                fix="pass --overwrite to replace it",
+            )
+
+
+def check_layer_columns(survey):
+    """Refuse a survey whose ``fixes`` layer would exceed a GeoPackage table's columns.
+
+    The layer holds :data:`processing.export.FIXES_COLUMNS`, every carried input
+    column (those that supplied easting and northing travel as ``easting_raw`` and
+    ``northing_raw``), the fid and the geometry.
+
+    Raises
+    ------
+    processing.errors.ColumnError
+    """
+    from .export import FIXES_COLUMNS
+
+    replaced = {survey.roles[r] for r in ("easting", "northing") if r in survey.roles}
+    carried = sum(1 for c in survey.table.columns if c not in replaced)
+    total = len(FIXES_COLUMNS) + carried + 2
+    if total > GEOPACKAGE_MAX_COLUMNS:
+        room = GEOPACKAGE_MAX_COLUMNS - len(FIXES_COLUMNS) - 2
+        raise ColumnError(
+            f"the fixes layer would have {total} columns ({carried} carried from the input, "
+            f"{len(FIXES_COLUMNS)} of cartgps, fid and geometry), but a GeoPackage table holds "
+            f"at most {GEOPACKAGE_MAX_COLUMNS}",
+            path=survey.source,
+            fix=f"drop {total - GEOPACKAGE_MAX_COLUMNS} or more input columns you do not need "
+            f"(at most {room} besides easting and northing)",
+        )
