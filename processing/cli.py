@@ -162,6 +162,20 @@ def _columns_from(args):
     return {role: getattr(args, f"{role}_col") for role in ROLES if getattr(args, f"{role}_col")}
 
 
+def _roles_and_tilt(survey, correction):
+    """Summary-line text: which input column filled which role, and where the tilt came from."""
+    roles = ", ".join(f"{role}={name}" for role, name in survey.roles.items()) or "(none)"
+    params = correction.parameters
+    source = params.get("tilt_source")
+    if source == "attitude":
+        tilt = "tilt from the attitude columns"
+    elif source == "elevation profile":
+        tilt = "tilt from the elevation profile (pitch; roll unknown)"
+    else:
+        tilt = f"tilt not corrected ({params.get('tilt_reason', 'no tilt correction ran')})"
+    return f"roles: {roles}; {tilt}"
+
+
 def _cmd_correct(args):
     from .correction import correct
     from .export import write_geopackage
@@ -193,7 +207,7 @@ def _cmd_correct(args):
     )
     print(
         f"{survey.source}: {len(survey)} rows, {survey.n_fixes} with a fix, "
-        f"corrected with {correction.method}; wrote {out}"
+        f"corrected with {correction.method}; {_roles_and_tilt(survey, correction)}; wrote {out}"
     )
     return 0
 
@@ -247,6 +261,7 @@ def _cmd_process(args):
     )
     print(
         f"{survey.source}: {len(survey)} rows, corrected with {result.correction.method}; "
+        f"{_roles_and_tilt(survey, result.correction)}; "
         f"{len(result.anomalies)} anomalies, {len(result.fits)} dipole fits; wrote {out}"
     )
     return 0

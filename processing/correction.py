@@ -206,7 +206,9 @@ def correct(
     Returns
     -------
     Correction
-        Corrected easting/northing for every row (m).
+        Corrected easting/northing for every row (m). Its ``parameters`` say where
+        the tilt correction came from: ``tilt_source`` is ``"attitude"``,
+        ``"elevation profile"`` or ``"none"`` (then ``tilt_reason`` says why).
 
     Examples
     --------
@@ -229,7 +231,8 @@ def correct(
         antenna_offset=antenna_offset,
     )
     resolved = _resolve(method, survey, antenna_height)
-    params = {"method": resolved, "requested_method": method}
+    tilt = _tilt_source(resolved, survey, antenna_height)
+    params = {"method": resolved, "requested_method": method, **tilt}
     if resolved == "raw":
         east, north = survey.easting.copy(), survey.northing.copy()
     elif resolved == "lpf":
@@ -246,7 +249,7 @@ def correct(
         params.update(order=k)
     elif resolved == "imu":
         return _imu(survey, params, motion=motion, height=antenna_height, offset=antenna_offset)
-    elif resolved == "smoother" and antenna_height is not None and _track_tilt_usable(survey):
+    elif resolved == "smoother" and tilt["tilt_source"] == "elevation profile":
         return _track_tilt(
             survey, params, motion=motion, height=antenna_height, offset=antenna_offset
         )
@@ -258,9 +261,37 @@ def correct(
                 raise
             # Too few consecutive fixes for a motion model: auto falls back to the baseline.
             fallback = correct(survey, "lpf", order=order, window=window)
-            fallback.parameters.update(requested_method="auto", fallback_reason=str(err))
+            fallback.parameters.update(requested_method="auto", fallback_reason=str(err), **tilt)
             return fallback
     return Correction(east, north, resolved, params)
+
+
+def _tilt_source(method, survey, antenna_height):
+    """Where the tilt (lever-arm) correction of ``method`` comes from, for provenance.
+
+    ``tilt_source`` is ``"attitude"`` (measured roll, pitch, heading), ``"elevation
+    profile"`` (pitch from the elevation track, roll unknown) or ``"none"``, with
+    ``tilt_reason`` saying why in the last case.
+    """
+    if method == "imu":
+        return {"tilt_source": "attitude"}
+    if antenna_height is None:
+        return {"tilt_source": "none", "tilt_reason": "no antenna height given"}
+    if method != "smoother":
+        return {"tilt_source": "none", "tilt_reason": f"method '{method}' does not correct tilt"}
+    if _track_tilt_usable(survey):
+        return {"tilt_source": "elevation profile"}
+    if survey.get("elevation") is None:
+        why = "no attitude columns and no elevation column"
+    else:
+        noise = _elevation_noise(survey)
+        why = (
+            "no attitude columns, and too few elevations for a pitch profile"
+            if not np.isfinite(noise)
+            else f"no attitude columns, and the elevation is too noisy for a pitch profile "
+            f"({noise:.3f} m > {TRACK_TILT_MAX_NOISE} m)"
+        )
+    return {"tilt_source": "none", "tilt_reason": why}
 
 
 def _fit_motion(survey, motion, easting=None, northing=None, attitude=None, offset=None):

@@ -595,6 +595,15 @@ def _write_styles(path, layers):
             )
 
 
+def _parameters_record(survey, correction, parameters):
+    """The ``parameters`` provenance: the correction's, the column of each role, the caller's."""
+    return {
+        **correction.parameters,
+        "roles": dict(getattr(survey, "roles", {}) or {}),
+        **(parameters or {}),
+    }
+
+
 def write_geopackage(
     path,
     survey,
@@ -626,7 +635,8 @@ def write_geopackage(
     anomalies : pandas.DataFrame, optional
         Picked anomalies with ``easting``/``northing``: the ``anomalies`` layer.
     parameters : dict, optional
-        Processing parameters to record as provenance (the correction's own are
+        Processing parameters to record as provenance (the correction's own, with
+        its ``tilt_source``, and the survey's ``roles``, role -> input column, are
         always recorded).
     overwrite : bool
         Replace an existing output (and its grid sidecars).
@@ -668,7 +678,7 @@ def write_geopackage(
     source = getattr(survey, "source", None)
     provenance = {
         "cartgps_version": __version__,
-        "parameters": json.dumps({**correction.parameters, **(parameters or {})}, default=str),
+        "parameters": json.dumps(_parameters_record(survey, correction, parameters), default=str),
         "input_path": "" if source is None else str(source),
         "input_sha256": _input_sha256(survey),
         "input_format": getattr(survey, "format", ""),

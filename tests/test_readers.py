@@ -79,7 +79,7 @@ def write_r31(path, body):
 
 def test_formats_and_aliases_constants():
     assert FORMATS == ("delimited", "geosoft-xyz", "nmea", "geonics-r31", "geonics-r61", "vector")
-    assert ALIASES["heading"] == ("Heading", "Yaw")
+    assert ALIASES["heading"] == ("Heading", "Yaw", "Hdg", "Azimuth", "Az")
     assert {"easting", "northing", "latitude", "longitude"} <= set(ALIASES)
     local = pyproj.CRS.from_wkt(LOCAL_CRS_WKT)
     assert not local.is_geographic
