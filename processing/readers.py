@@ -671,6 +671,8 @@ def _read_geosoft(path, text, crs, columns):
                 table[name] = col.mask(dummy)
     if "line" not in {c.lower() for c in table.columns}:
         table.insert(0, "Line", pd.array(labels, dtype=object))
+        # the block lines are the survey's lines: a Track or Pass column is carried beside them
+        columns = {"line": "Line", **columns}
 
     def line_of(rows):
         return [data_numbers[int(r)] for r in rows]

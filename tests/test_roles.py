@@ -326,3 +326,14 @@ def test_real_files_keep_their_roles():
     # GPStime (a glued prefix) is found as the time too
     assert vendor.roles == {"latitude": "Lat", "longitude": "Lon", "time": "GPStime"}
     np.testing.assert_allclose(vendor.get("time")[:2], [65748.941, 65749.941])
+
+
+def test_geosoft_block_lines_stay_the_line_beside_a_track_column(tmp_path):
+    """The reader's own ``Line`` (from ``Line N`` blocks) is the line; ``TRACK`` is carried."""
+    path = tmp_path / "t.xyz"
+    path.write_text("/ X_m Y_m TRACK EM61_mV\nLine 10\n1 2 7 3\n1.5 2 7 4\nLine 11\n2 2 8 5\n")
+    survey = read_survey(path)
+    assert survey.roles == {"easting": "X_m", "northing": "Y_m", "line": "Line"}
+    assert survey.get("line").tolist() == ["L10", "L10", "L11"]
+    assert survey.table["TRACK"].tolist() == [7, 7, 8]
+    assert read_survey(path, columns={"line": "TRACK"}).get("line").tolist() == [7, 7, 8]
