@@ -163,6 +163,14 @@ def fixes_table(survey, correction):
     return geopandas.GeoDataFrame(frame, geometry=geometry, crs=survey.crs.to_wkt()), mapping
 
 
+def _raw_coordinate(survey, role):
+    """Easting or northing as the input gave it: a flagged dummy (1e300) stays, not NaN."""
+    name = survey.roles.get(role)
+    if getattr(survey, "format", None) != "vector" and name in survey.table:
+        return pd.to_numeric(survey.table[name], errors="coerce").to_numpy(float)
+    return survey.easting if role == "easting" else survey.northing
+
+
 def _fixes_frame(survey, correction):
     """The ``fixes`` attributes (no geometry) and the input-to-layer column mapping."""
     mapping = _carried_names(survey)
@@ -172,8 +180,8 @@ def _fixes_frame(survey, correction):
     columns = {
         "fix_id": np.arange(n, dtype=np.int64),
         "has_fix": survey.has_fix,
-        "easting_raw": survey.easting,
-        "northing_raw": survey.northing,
+        "easting_raw": _raw_coordinate(survey, "easting"),
+        "northing_raw": _raw_coordinate(survey, "northing"),
         "easting": east,
         "northing": north,
         "motion_state": (
@@ -354,9 +362,10 @@ def _track_layer(survey, east, north, crs):
     coords = np.column_stack([east[idx[keep]], north[idx[keep]]])
     parts = shapely.linestrings(coords, indices=new_id[part_of])
     part_line = codes[idx[cut]][keep_part]
-    order = np.argsort(part_line, kind="stable")
-    geoms = shapely.multilinestrings(parts[order], indices=part_line[order])
-    present = np.unique(part_line)
+    # lines whose fixes are all isolated have no part: number the others densely for shapely
+    present, dense = np.unique(part_line, return_inverse=True)
+    order = np.argsort(dense, kind="stable")
+    geoms = shapely.multilinestrings(parts[order], indices=dense[order])
     n_fixes = np.bincount(codes[ok], minlength=len(labels))[present]
     frame = pd.DataFrame(
         {

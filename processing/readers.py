@@ -39,7 +39,14 @@ import numpy as np
 import pandas as pd
 import pyproj
 
-from .crs import LOCAL_CRS_WKT, WGS84, project_lonlat, utm_crs_for
+from .crs import (
+    LOCAL_CRS_WKT,
+    WGS84,
+    check_geographic_fit,
+    check_projected_fit,
+    project_lonlat,
+    utm_crs_for,
+)
 from .errors import ColumnError, FormatError, ValueRangeError
 from .geonics import MAX_INTERP_GAP_S, MAX_NEAREST_S, read_geonics
 from .nmea import epoch_seconds, read_nmea
@@ -133,7 +140,11 @@ def read_survey(path, *, crs=None, columns=None, progress=None, layer=None):
     ColumnError
         Missing, duplicated or ill-typed columns.
     ValueRangeError
-        Infinite coordinates, latitude beyond ±90° or longitude beyond ±180°.
+        An infinite value in any numeric column (coordinates, time, attitude,
+        channels: blank the cell for no value), latitude beyond ±90° or
+        longitude beyond ±180°, or coordinates that cannot be in ``crs``
+        (:func:`~processing.crs.check_projected_fit`,
+        :func:`~processing.crs.check_geographic_fit`).
     TooFewFixesError
         Fewer than two rows with a usable fix.
 
@@ -948,6 +959,36 @@ def _parse_time(path, table, name, line_of):
     return epoch_seconds(stamps)
 
 
+def _shown(roles, first):
+    """The input columns of a coordinate pair as the user knows them (vector: geometry)."""
+    second = {"easting": "northing", "longitude": "latitude"}[first]
+    return tuple("geometry" if roles[r].startswith("__") else roles[r] for r in (first, second))
+
+
+def _refuse_infinite_readings(path, table, roles, line_of):
+    """Infinite values in numeric columns are refused: they are never readings.
+
+    A channel holding ``inf`` would otherwise reach the grids and fits; a blank
+    cell is how a logger says "no reading", and is read as NaN.
+    """
+    used = set(roles.values())
+    for name in table.columns:
+        col = table[name]
+        if name in used or not pd.api.types.is_float_dtype(col):
+            continue
+        inf = np.isinf(col.to_numpy(float, na_value=np.nan))
+        if inf.any():
+            row = int(np.flatnonzero(inf)[0])
+            raise ValueRangeError(
+                f"infinite value ({float(col.iloc[row])!r}) in a numeric column "
+                f"({int(inf.sum())} such cell(s)); readings must be finite numbers",
+                path=path,
+                row=line_of([row])[0],
+                column=name,
+                fix="correct or blank that cell (a blank cell is read as no reading)",
+            )
+
+
 def _build_survey(path, table, crs, columns, line_of, *, fmt, parse, layer_crs=None):
     table = table.reset_index(drop=True)
     if len(table) == 0:
@@ -969,19 +1010,19 @@ def _build_survey(path, table, crs, columns, line_of, *, fmt, parse, layer_crs=N
     if "line" in roles:
         fixes["line"] = table[roles["line"]].to_numpy()
     table.attrs.pop("_coords", None)
-    for role in _COORD_ROLES:
-        if role in fixes:
-            values = fixes[role]
-            inf = np.isinf(values)
+    for role in ROLES:
+        if role in fixes and role != "line":
+            inf = np.isinf(fixes[role])
             if inf.any():
                 row = int(np.flatnonzero(inf)[0])
                 raise ValueRangeError(
-                    f"infinite value in the {role} column",
+                    f"infinite value in the {role} column (values must be finite numbers)",
                     path=path,
                     row=line_of([row])[0],
                     column=roles[role],
-                    fix="correct or blank that cell",
+                    fix="correct or blank that cell (a blank cell is read as no value)",
                 )
+    _refuse_infinite_readings(path, table, roles, line_of)
     for role, limit in (("latitude", 90.0), ("longitude", 180.0)):
         if role in fixes:
             with np.errstate(invalid="ignore"):
@@ -999,6 +1040,10 @@ def _build_survey(path, table, crs, columns, line_of, *, fmt, parse, layer_crs=N
     if "easting" in roles:
         east, north = fixes.pop("easting"), fixes.pop("northing")
         target = crs or layer_crs or pyproj.CRS.from_wkt(LOCAL_CRS_WKT)
+        if crs is not None:  # the user's word: check the coordinates can be in it
+            check_projected_fit(
+                east, north, crs, path=path, line_of=line_of, columns=_shown(roles, "easting")
+            )
         has_fix = np.isfinite(east) & np.isfinite(north)
     else:
         lat, lon = fixes["latitude"], fixes["longitude"]
@@ -1012,6 +1057,16 @@ def _build_survey(path, table, crs, columns, line_of, *, fmt, parse, layer_crs=N
         else:
             target = crs or utm_crs_for(lon, lat)
             east, north = project_lonlat(lon, lat, target)
+            if crs is not None:
+                check_geographic_fit(
+                    lon,
+                    lat,
+                    north,
+                    crs,
+                    path=path,
+                    line_of=line_of,
+                    columns=_shown(roles, "longitude"),
+                )
         has_fix = np.isfinite(east) & np.isfinite(north)
     frame = pd.DataFrame({"easting": east, "northing": north, "has_fix": has_fix})
     for role in ROLES:

@@ -6,14 +6,18 @@ A :class:`Survey` keeps two tables side by side, row for row:
   ``northing`` (m, projected CRS, NaN where the row has no usable fix),
   ``has_fix`` (bool) and, when the input has them, ``elevation`` (m),
   ``time`` (s, UTC epoch seconds when the input gives a date),
-  ``line`` (survey line or pass label), the attitude ``roll``, ``pitch`` and
+  ``line`` (survey line or pass label; ``""`` for rows whose line cell is
+  blank, see :func:`line_labels`), the attitude ``roll``, ``pitch`` and
   ``heading`` (degrees), and ``latitude``/``longitude`` (degrees, WGS 84) for
   geographic input;
 * ``table``, every input column under its input name, in input order, with
   the values as read (numbers, text, timestamps). It is what the GeoPackage
   carries through unchanged.
 
-``roles`` says which input column supplied which canonical role.
+``roles`` says which input column supplied which canonical role. A row
+whose easting or northing is not finite, or beyond
+:data:`~processing.crs.MAX_PROJECTED_M` (a dummy such as 1e30), has no fix;
+an elevation beyond :data:`~processing.crs.MAX_ELEVATION_M` is no elevation (NaN).
 """
 
 from __future__ import annotations
@@ -25,9 +29,10 @@ import numpy as np
 import pandas as pd
 import pyproj
 
+from .crs import MAX_ELEVATION_M, MAX_PROJECTED_M
 from .errors import ColumnError, TooFewFixesError, ValueRangeError
 
-__all__ = ["Survey", "ROLES", "ATTITUDE_ROLES"]
+__all__ = ["Survey", "ROLES", "ATTITUDE_ROLES", "line_labels"]
 
 #: Canonical roles a reader may fill, in the order they are reported.
 ROLES = (
@@ -44,6 +49,49 @@ ROLES = (
 )
 #: The attitude roles, in degrees (see ``processing.orientation`` for conventions).
 ATTITUDE_ROLES = ("roll", "pitch", "heading")
+
+
+def line_labels(values):
+    """Survey-line labels with blank cells as the line ``""`` (rows on no named line).
+
+    Loggers often leave the line cell blank on turns and tie-ins between lines.
+    Those rows keep their fixes; they belong to no named line, and every label
+    becomes text so that blank and named lines sort and group together.
+    Labels without blanks are returned unchanged.
+
+    Parameters
+    ----------
+    values : array_like
+        One label per row: text or numbers, with NaN/None/blank for none.
+
+    Returns
+    -------
+    numpy.ndarray
+        ``values`` itself when no label is blank, else an object array of
+        text labels (``"3"`` for 3.0) with ``""`` for the blanks.
+
+    Examples
+    --------
+    >>> line_labels(np.array(["L1", None, "L2", " "], dtype=object)).tolist()
+    ['L1', '', 'L2', '']
+    >>> line_labels([1.0, float("nan"), 2.0]).tolist()
+    ['1', '', '2']
+    >>> line_labels([1, 1, 2]).tolist()
+    [1, 1, 2]
+    """
+    values = np.asarray(values)
+    codes, uniques = pd.factorize(pd.Series(values, dtype=values.dtype), use_na_sentinel=True)
+    texts = [_label_text(u) for u in uniques]
+    if (codes >= 0).all() and all(text.strip() for text in texts):
+        return values
+    texts = [text if text.strip() else "" for text in texts]
+    return np.array(texts + [""], dtype=object)[codes]  # code -1 (missing) -> ""
+
+
+def _label_text(value):
+    if isinstance(value, (float, np.floating)) and float(value).is_integer():
+        return str(int(value))
+    return str(value)
 
 
 @dataclass(eq=False)
@@ -106,11 +154,20 @@ class Survey:
             raise ValueError("fixes and table must have one row per input row each")
         self.fixes = self.fixes.reset_index(drop=True)
         self.table = self.table.reset_index(drop=True)
-        has_fix = (
-            self.fixes["has_fix"].to_numpy(bool)
-            & np.isfinite(self.fixes["easting"].to_numpy(float))
-            & np.isfinite(self.fixes["northing"].to_numpy(float))
-        )
+        east = self.fixes["easting"].to_numpy(float)
+        north = self.fixes["northing"].to_numpy(float)
+        with np.errstate(invalid="ignore"):
+            # beyond any projected CRS (a logger's 1e30 dummy, an overflow): not a fix
+            plausible = (np.abs(east) <= MAX_PROJECTED_M) & (np.abs(north) <= MAX_PROJECTED_M)
+        has_fix = self.fixes["has_fix"].to_numpy(bool) & plausible
+        if "line" in self.fixes:
+            self.fixes["line"] = line_labels(self.fixes["line"].to_numpy())
+        if "elevation" in self.fixes:
+            upward = self.fixes["elevation"].to_numpy(float)
+            with np.errstate(invalid="ignore"):
+                absurd = np.abs(upward) > MAX_ELEVATION_M
+            if absurd.any():  # a dummy is no elevation, as a blank cell is (the table keeps it)
+                self.fixes["elevation"] = np.where(absurd, np.nan, upward)
         self.fixes["has_fix"] = has_fix
         self.fixes.loc[~has_fix, ["easting", "northing"]] = np.nan
         if has_fix.sum() < 2:
