@@ -98,6 +98,7 @@ def run_survey_task(task):
     Bad input in one survey must not sink the campaign: its row carries the error
     message instead, and no GeoPackage is written for it.
     """
+    from ._validation import check_layer_columns
     from .export import write_geopackage
     from .pipeline import process_survey
     from .readers import read_survey
@@ -106,6 +107,7 @@ def run_survey_task(task):
     row = {"survey": task.source, "geopackage": "", "error": ""}
     try:
         survey = read_survey(task.source, **dict(task.reader))
+        check_layer_columns(survey)  # before the work, not when writing it
         channels = options.get("emi_channel") or options.get("mag_channel")
         if channels:
             result = process_survey(survey, **options)

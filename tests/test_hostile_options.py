@@ -338,3 +338,18 @@ def test_an_existing_grid_geotiff_is_found_before_the_work(
     assert status == 2 and "p_grid_em61.tif" in err and "--overwrite" in err, err
     assert "Traceback" not in err and not out.exists()
     assert tif.read_bytes() == b"an earlier run's grid"
+
+
+def test_a_campaign_refuses_a_too_wide_survey_and_processes_the_others(tmp_path, capsys):
+    folder = tmp_path / "surveys"
+    folder.mkdir()
+    wide_survey(folder / "wide.csv", MOST_CARRIED + 1)
+    wide_survey(folder / "narrow.csv", 3)
+    out = tmp_path / "campaign"
+    status = main(
+        ["process", str(folder), "--crs", "EPSG:32616", "--method", "raw", "--out", str(out)]
+    )
+    err = capsys.readouterr().err
+    assert status == 2 and "Traceback" not in err, err
+    assert "wide.csv" in err and "2001 columns" in err and "Fix:" in err, err
+    assert (out / "narrow.gpkg").exists() and not (out / "wide.gpkg").exists()
