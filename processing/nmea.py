@@ -10,7 +10,7 @@ import numpy as np
 import pandas as pd
 import pyproj
 
-from .crs import LOCAL_CRS_WKT, project_lonlat, utm_crs_for
+from .crs import LOCAL_CRS_WKT, check_geographic_fit, project_lonlat, utm_crs_for
 from .errors import FormatError
 from .survey import Survey
 
@@ -288,6 +288,8 @@ def gps_survey(path, table, seconds, crs, *, fmt, lat=None, lon=None, east=None,
     else:
         target = crs or pyproj.CRS.from_wkt(LOCAL_CRS_WKT)
         east = north = np.full(len(table), np.nan)
+    if crs is not None and ok.any():  # a CRS the user named must fit the data
+        check_geographic_fit(lon, lat, north, target, path=path, columns=("longitude", "latitude"))
     frame = pd.DataFrame(
         {
             "easting": east,

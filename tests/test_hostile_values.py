@@ -5,6 +5,8 @@ exit status 2 and one message naming the file, the line or column, the rule and
 the fix: no traceback, nothing written.
 """
 
+from pathlib import Path
+
 import numpy as np
 import pandas as pd
 import pyogrio
@@ -287,3 +289,34 @@ def test_elevation_near_1e300_is_no_elevation(tmp_path, capsys):
     # the dummy tilts nothing: the result is that of a blank elevation cell
     np.testing.assert_allclose(huge["easting"], reference["easting"], rtol=0, atol=1e-9)
     np.testing.assert_allclose(huge["northing"], reference["northing"], rtol=0, atol=1e-9)
+
+
+def _gga(second, lat_min, lon="08700.000,W"):
+    body = f"GPGGA,1200{second:02d},3700.{lat_min:03d},N,{lon},1,09,0.9,75.0,M,-34.0,M,,"
+    checksum = 0
+    for char in body:
+        checksum ^= ord(char)
+    return f"${body}*{checksum:02X}"
+
+
+def test_utm_zone_far_from_an_nmea_log(tmp_path, capsys):
+    path = tmp_path / "track.nmea"
+    path.write_text("\n".join(_gga(k, k) for k in range(10)) + "\n")
+    out = tmp_path / "out.gpkg"
+    refused(
+        capsys,
+        ["correct", path, "--crs", "EPSG:32633", "--out", out],
+        "UTM zone 33N",
+        "EPSG:32616",
+        "column 'longitude'",
+    )
+    accepted(capsys, ["correct", path, "--crs", "EPSG:32616", "--method", "raw", "--out", out])
+
+
+def test_utm_zone_far_from_a_geonics_log(tmp_path, capsys):
+    # the real EM31 sea-ice survey lies at 64.4° W (zone 20N)
+    source = (
+        Path(__file__).parent / "data" / "real_surveys" / "geonics_em31_sea_ice" / "041118A.R31"
+    )
+    out = tmp_path / "out.gpkg"
+    refused(capsys, ["correct", source, "--crs", "EPSG:32633", "--out", out], "EPSG:32620")
