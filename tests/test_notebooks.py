@@ -108,8 +108,8 @@ def test_run_report_rejects_bad_parameters(tmp_path):
     assert not (tmp_path / "out").exists()  # nothing ran
 
 
-def test_run_report_failure_inside_the_notebook(tmp_path):
-    with pytest.raises(SurveyError, match="the report failed: ColumnError"):
+def test_run_report_refuses_a_missing_channel_before_the_kernel(tmp_path):
+    with pytest.raises(SurveyError, match="EM99") as caught:
         run_report(
             EXAMPLE,
             tmp_path / "out",
@@ -120,6 +120,35 @@ def test_run_report_failure_inside_the_notebook(tmp_path):
             mag_channel=None,
             spacing=0.3,
         )
+    assert str(caught.value).count("Fix:") == 1
+    assert not (tmp_path / "out").exists()
+
+
+def test_run_report_failure_inside_the_notebook(tmp_path):
+    """An error raised by the notebook comes back as one message: its rule, one fix."""
+    with REPORT_NOTEBOOK.open(encoding="utf-8") as stored:
+        report = nbformat.read(stored, as_version=4)
+    (defaults,) = [c for c in report.cells if "parameters" in c.metadata.get("tags", [])]
+    failing = nbformat.v4.new_notebook(
+        cells=[
+            defaults,
+            nbformat.v4.new_code_cell(
+                "from processing.errors import ColumnError\n"
+                "raise ColumnError('no usable readings', path=survey_path, column='EM61', "
+                "fix='choose another channel')"
+            ),
+        ],
+        metadata=report.metadata,  # papermill reads parameters only with a kernelspec
+    )
+    notebook = tmp_path / "failing.ipynb"
+    nbformat.write(failing, notebook)
+    out = tmp_path / "out"
+    with pytest.raises(SurveyError, match="the report failed: ColumnError") as caught:
+        run_report(EXAMPLE, out, kernel_name=KERNEL, notebook=notebook, crs="EPSG:32616")
+    message = str(caught.value)
+    assert message.count("Fix:") == 1 and "choose another channel" in message
+    assert message.count(str(EXAMPLE)) == 1  # the survey named once
+    assert str(out / "survey_report.ipynb") in message  # where to look
 
 
 def _run(name, tmp_path, *, with_out_dir=True, **parameters):
