@@ -16,6 +16,7 @@ import numpy as np
 import pandas as pd
 
 from .errors import OutputError, SurveyError
+from .outputs import OutputLocationError, check_folder_writable, location_error, writing
 from .tasks import map_tasks
 
 __all__ = ["SURVEY_SUFFIXES", "INDEX_NAME", "expand_surveys", "process_campaign"]
@@ -133,6 +134,8 @@ def run_survey_task(task):
             overwrite=task.overwrite,
             parameters={"command": "process", **options},
         )
+    except OutputLocationError:
+        raise  # a full or read-only disk stops every survey, not this one: stop the campaign
     except SurveyError as err:
         row["error"] = str(err)
         return row
@@ -222,7 +225,7 @@ def process_campaign(
     import geopandas
     import shapely
 
-    from .export import GPKG_VERSION
+    from .export import GPKG_VERSION, write_provenance
 
     paths = expand_surveys(surveys)
     out_dir = Path(out_dir)
@@ -232,12 +235,16 @@ def process_campaign(
             path=out_dir,
             fix="give --out a folder name",
         )
-    out_dir.mkdir(parents=True, exist_ok=True)
     index = out_dir / INDEX_NAME
+    try:
+        out_dir.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise (location_error(exc, index) or exc) from None
     if index.exists() and not overwrite:
         raise OutputError(
             "the campaign index exists already", path=index, fix="pass --overwrite to replace it"
         )
+    check_folder_writable(index)  # before the work, not after it
     reader = tuple(sorted({"crs": crs, "columns": columns}.items(), key=lambda kv: kv[0]))
     tasks = [
         SurveyTask(
@@ -276,25 +283,24 @@ def process_campaign(
         geoms = [None] * len(summary)
     table = summary.drop(columns=[c for c in ("footprint", "crs") if c in summary])
     layer = geopandas.GeoDataFrame(table, geometry=geoms, crs=target)
-    tmp = index.with_name(f".{index.stem}.partial.gpkg")
-    if tmp.exists():
-        tmp.unlink()
-    import os
-
     import pyogrio
 
-    pyogrio.write_dataframe(
-        layer,
-        tmp,
-        layer="surveys",
-        driver="GPKG",
-        geometry_type="MultiPolygon",
-        promote_to_multi=True,
-        dataset_options={"VERSION": GPKG_VERSION},
-        dataset_metadata={
-            "parameters": json.dumps(options, default=str),
-            "surveys": json.dumps([str(p) for p in paths]),
-        },
-    )
-    os.replace(tmp, index)
+    with writing([index], overwrite=overwrite) as (tmp,):
+        pyogrio.write_dataframe(
+            layer,
+            tmp,
+            layer="surveys",
+            driver="GPKG",
+            geometry_type="MultiPolygon",
+            promote_to_multi=True,
+            dataset_options={"VERSION": GPKG_VERSION},
+        )
+        # a table of its own, not GDAL metadata: GDAL would mirror that into a .aux.xml
+        write_provenance(
+            tmp,
+            {
+                "parameters": json.dumps(options, default=str),
+                "surveys": json.dumps([str(p) for p in paths]),
+            },
+        )
     return Campaign(table, index, {"options": options, "scheduler": str(scheduler)})

@@ -133,16 +133,13 @@ def _check_new_output(path, overwrite, *inputs):
     return check_output(path, overwrite=overwrite, inputs=inputs)
 
 
-def _write_csv_atomically(frame, path):
-    import os
+def _write_csv_atomically(tables, overwrite):
+    """Write each (frame, path) as CSV: all or none, never over a file a concurrent run wrote."""
+    from .outputs import writing
 
-    tmp = path.with_name(f".{path.name}.partial-{os.getpid()}")
-    try:
-        frame.to_csv(tmp, index=False)
-        os.replace(tmp, path)
-    finally:
-        if tmp.exists():
-            tmp.unlink()
+    with writing([path for _, path in tables], overwrite=overwrite) as tmps:
+        for (frame, _), tmp in zip(tables, tmps, strict=True):
+            frame.to_csv(tmp, index=False)
 
 
 def _cmd_simulate(args):
@@ -152,8 +149,7 @@ def _cmd_simulate(args):
     truth_path = out.with_name(f"{out.stem}_truth{out.suffix}")
     _check_new_output(truth_path, args.overwrite)
     sim = simulate(args.name, sigma2=args.sigma2, rho=args.rho, seed=args.seed)
-    _write_csv_atomically(sim.data, out)
-    _write_csv_atomically(sim.truth, truth_path)
+    _write_csv_atomically([(sim.data, out), (sim.truth, truth_path)], args.overwrite)
     print(f"wrote {len(sim.data)} fixes to {out} (truth in {truth_path})")
     return 0
 
@@ -500,20 +496,66 @@ def build_parser():
     return parser
 
 
+class _StderrLine:
+    """``sys.stderr`` that knows whether its last line was left open.
+
+    tqdm redraws its bar with carriage returns and, into a pipe or a log file, never ends
+    the line; a message written then would be glued to the bar.
+    """
+
+    def __init__(self, stream):
+        self._stream = stream
+        self._last = "\n"
+
+    def write(self, text):
+        if text:
+            self._last = text[-1]
+        return self._stream.write(text)
+
+    def end_line(self):
+        """Start a new line unless at the start of one (a terminal's cleared bar counts)."""
+        done = "\n\r" if self._stream.isatty() else "\n"
+        if self._last not in done:
+            self.write("\n")
+
+    def __getattr__(self, name):
+        return getattr(self._stream, name)
+
+
+def _say(stderr, text):
+    stderr.end_line()
+    print(text, file=stderr, flush=True)
+
+
 def main(argv=None):
-    """Run the ``cartgps`` command; returns the exit status."""
-    parser = build_parser()
-    args = parser.parse_args(argv)
+    """Run the ``cartgps`` command; returns the exit status.
+
+    0 on success, 2 on bad input or an output folder that cannot take the output
+    (one message on stderr, no traceback, nothing written), 130 on Ctrl-C.
+    """
+    from .outputs import user_path
+
+    stderr = sys.stderr = _StderrLine(sys.stderr)
+    command = "cartgps"
     try:
+        parser = build_parser()
+        args = parser.parse_args(argv)
+        command = f"cartgps {args.command}"
         return args.func(args)
+    except KeyboardInterrupt:
+        _say(stderr, f"{command}: interrupted")  # the writers removed their partial files
+        return 130
     except SurveyError as err:
-        print(f"cartgps {args.command}: error: {err}", file=sys.stderr)
+        _say(stderr, f"{command}: error: {err}")
         return 2
     except OSError as err:
         # Unreadable input or unwritable output: the user's to fix, not a bug.
-        where = f"{err.filename}: " if getattr(err, "filename", None) else ""
-        print(f"cartgps {args.command}: error: {where}{err.strerror or err}", file=sys.stderr)
+        name = getattr(err, "filename", None)
+        where = f"{user_path(name)}: " if name else ""
+        _say(stderr, f"{command}: error: {where}{err.strerror or err}. Fix: check that path.")
         return 2
+    finally:
+        sys.stderr = stderr._stream
 
 
 if __name__ == "__main__":

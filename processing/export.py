@@ -9,11 +9,13 @@ itself); rasters get a Cloud-Optimised GeoTIFF beside the GeoPackage with a
 same-name ``.qml``, because QGIS styles rasters from sidecars only.
 
 Every write builds the whole file under a temporary name in the output's folder
-and renames it into place, so an interrupted export leaves any previous file
-intact. The processing parameters, the software version, the input file's
-SHA-256 and the input-to-layer column mapping go in the GeoPackage metadata
-(``gpkg_metadata``). The file is GeoPackage 1.2, which GDAL 3.6 (Debian's QGIS
-3.22 LTR) reads fully.
+and moves it into place (:func:`processing.outputs.writing`), so an interrupted
+export leaves any previous file intact and two runs cannot both take one output.
+The processing parameters, the software version, the input file's SHA-256 and the
+input-to-layer column mapping go in the table :data:`PROVENANCE_TABLE`
+(:func:`write_provenance`), not in GDAL metadata, which GDAL would mirror into a
+``.aux.xml`` beside the file. The file is GeoPackage 1.2, which GDAL 3.6 (Debian's
+QGIS 3.22 LTR) reads fully.
 """
 
 from __future__ import annotations
@@ -28,6 +30,7 @@ import numpy as np
 import pandas as pd
 
 from .errors import OutputError
+from .outputs import check_folder_writable, writing
 
 __all__ = [
     "FIXES_COLUMNS",
@@ -37,9 +40,12 @@ __all__ = [
     "GeoPackageContents",
     "fixes_table",
     "grid_table_name",
+    "PROVENANCE_TABLE",
     "read_geopackage",
+    "read_provenance",
     "sha256_of",
     "write_geopackage",
+    "write_provenance",
 ]
 
 #: The vector layers of every export, in the order they are written.
@@ -225,7 +231,7 @@ def _point_wkb(east, north):
     )
 
 
-def _write_fixes(path, frame, crs_wkt, metadata):
+def _write_fixes(path, frame, crs_wkt):
     """The ``fixes`` layer, first in a new file: through Arrow when pyarrow is there."""
     import pyogrio
 
@@ -246,7 +252,6 @@ def _write_fixes(path, frame, crs_wkt, metadata):
             driver="GPKG",
             geometry_type="Point",
             dataset_options=options,
-            dataset_metadata=metadata,
         )
         return
     import pyarrow as pa
@@ -263,7 +268,6 @@ def _write_fixes(path, frame, crs_wkt, metadata):
         geometry_type="Point",
         crs=crs_wkt,
         dataset_options=options,
-        dataset_metadata=metadata,
     )
 
 
@@ -299,6 +303,7 @@ def check_output(path, *, overwrite=False, inputs=()):
                     path=path,
                     fix="choose another output name",
                 )
+    check_folder_writable(path)  # a folder given as the file, a read-only disk
     if path.exists() and not overwrite:
         raise OutputError(
             "the output file exists already", path=path, fix="pass --overwrite to replace it"
@@ -613,6 +618,93 @@ def _parameters_record(survey, correction, parameters):
     }
 
 
+#: The GeoPackage table of the provenance (key, value), registered in ``gpkg_extensions``.
+PROVENANCE_TABLE = "cartgps_provenance"
+
+
+def write_provenance(path, entries):
+    """Record provenance in a GeoPackage as a table of its own, not as GDAL metadata.
+
+    GDAL mirrors dataset metadata (``gpkg_metadata``) into a ``NAME.gpkg.aux.xml``
+    sidecar whenever the file is opened, even only to read it. This key/value table
+    leaves none. ``gpkg_extensions`` declares it as the extension ``cartgps_provenance``
+    with scope ``write-only``: a reader that does not know it loses nothing, so GDAL 3.6
+    (QGIS 3.22) and later read the file without a warning. GDAL lists the table as a
+    layer only where no attribute table is registered in ``gpkg_contents`` (a cartgps
+    survey GeoPackage registers ``layer_styles``, so it stays out of sight there).
+
+    Parameters
+    ----------
+    path : str or Path
+        A GeoPackage (or any SQLite file: the example makes one).
+    entries : dict of str to str
+        The provenance; an existing key is replaced.
+
+    Examples
+    --------
+    >>> import tempfile, pathlib, sqlite3
+    >>> p = pathlib.Path(tempfile.mkdtemp()) / "p.gpkg"
+    >>> write_provenance(p, {"crs": "EPSG:32616"})
+    >>> read_provenance(p)
+    {'crs': 'EPSG:32616'}
+    """
+    import sqlite3
+    from contextlib import closing
+
+    with closing(sqlite3.connect(path)) as db, db:
+        db.execute(
+            f"CREATE TABLE IF NOT EXISTS {PROVENANCE_TABLE} "
+            "(key TEXT PRIMARY KEY NOT NULL, value TEXT NOT NULL)"
+        )
+        db.executemany(
+            f"INSERT OR REPLACE INTO {PROVENANCE_TABLE} (key, value) VALUES (?, ?)",
+            [(str(k), str(v)) for k, v in entries.items()],
+        )
+        # the GeoPackage 1.2 schema of gpkg_extensions (GDAL creates it only when needed)
+        db.execute(
+            """CREATE TABLE IF NOT EXISTS gpkg_extensions (table_name TEXT, column_name TEXT,
+               extension_name TEXT NOT NULL, definition TEXT NOT NULL, scope TEXT NOT NULL,
+               CONSTRAINT ge_tce UNIQUE (table_name, column_name, extension_name))"""
+        )
+        db.execute(
+            """INSERT OR IGNORE INTO gpkg_extensions
+               (table_name, column_name, extension_name, definition, scope)
+               VALUES (?, NULL, ?, ?, 'write-only')""",
+            (
+                PROVENANCE_TABLE,
+                PROVENANCE_TABLE,
+                "cartgps: provenance of the export as (key, value) text rows: "
+                "cartgps_version, parameters (JSON), input_path, input_sha256, input_format, "
+                "column_mapping (JSON), crs",
+            ),
+        )
+
+
+def read_provenance(path):
+    """The provenance :func:`write_provenance` recorded, as a dict of str (empty if none).
+
+    Parameters
+    ----------
+    path : str or Path
+        A GeoPackage.
+
+    Returns
+    -------
+    dict of str to str
+    """
+    import sqlite3
+    from contextlib import closing
+
+    # read-only: a GeoPackage given as input is never written to
+    with closing(sqlite3.connect(f"{Path(path).resolve().as_uri()}?mode=ro", uri=True)) as db:
+        found = db.execute(
+            "SELECT 1 FROM sqlite_master WHERE type = 'table' AND name = ?", (PROVENANCE_TABLE,)
+        ).fetchone()
+        if not found:
+            return {}
+        return dict(db.execute(f"SELECT key, value FROM {PROVENANCE_TABLE}").fetchall())
+
+
 def write_geopackage(
     path,
     survey,
@@ -701,32 +793,19 @@ def write_geopackage(
         "anomalies": _points_layer(anomalies, "easting", "northing", crs),
         "dipole_fits": _points_layer(fits, "target_easting", "target_northing", crs),
     }
-    tag = f"partial-{os.getpid()}"
-    tmp = path.with_name(f".{path.stem}.{tag}.gpkg")
-    tmp_cars = [car.with_name(f".{car.stem}.{tag}.tif") for car in sidecars]
-    try:
-        _write_fixes(tmp, frame, crs, provenance)
+    # the GeoPackage first: placing it claims the output against a concurrent run
+    outputs = [path, *(p for car in sidecars if cog for p in (car, car.with_suffix(".qml")))]
+    with writing(outputs, overwrite=overwrite) as (tmp, *tmp_sidecars):
+        _write_fixes(tmp, frame, crs)
         for name in VECTOR_LAYERS[1:]:
             _write_vector(tmp, name, vectors[name])
         for g in grid_list:
             _write_grid(tmp, g)
         _write_styles(tmp, VECTOR_LAYERS)
-        if cog:
-            for g, car in zip(grid_list, tmp_cars, strict=True):
+        write_provenance(tmp, provenance)
+        if cog:  # each COG's .qml goes beside it, under the partial name that follows it
+            for g, car in zip(grid_list, tmp_sidecars[::2], strict=True):
                 _write_cog(car, g)
-        os.replace(tmp, path)
-        if cog:
-            for car, final in zip(tmp_cars, sidecars, strict=True):
-                os.replace(car, final)
-                os.replace(car.with_suffix(".qml"), final.with_suffix(".qml"))
-    finally:
-        for leftover in [tmp, Path(f"{tmp}-wal"), Path(f"{tmp}-shm"), Path(f"{tmp}-journal")]:
-            if leftover.exists():
-                leftover.unlink()
-        for car in tmp_cars:
-            for leftover in (car, car.with_suffix(".qml"), Path(f"{car}.aux.xml")):
-                if leftover.exists():
-                    leftover.unlink()
     return path
 
 
@@ -798,7 +877,8 @@ def read_geopackage(path):
         raise FormatError(
             f"not a cartgps GeoPackage ({exc})", path=path, fix="export it with cartgps first"
         ) from None
-    meta = dict(info.get("dataset_metadata") or {})
+    # GeoPackages of earlier cartgps versions kept it as GDAL dataset metadata
+    meta = read_provenance(path) or dict(info.get("dataset_metadata") or {})
     mapping = json.loads(meta.get("column_mapping", "{}"))
     params = json.loads(meta.get("parameters", "{}"))
     meta["parameters"] = params

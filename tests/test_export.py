@@ -7,7 +7,7 @@ import pyogrio
 import pytest
 
 from processing import OutputError, correct, write_geopackage
-from processing.export import FIXES_COLUMNS, GPKG_VERSION
+from processing.export import FIXES_COLUMNS, GPKG_VERSION, read_provenance
 
 
 def test_fixes_layer_round_trip(small_survey, tmp_path):
@@ -38,7 +38,7 @@ def test_geopackage_version_and_provenance(small_survey, tmp_path):
         (user_version,) = db.execute("PRAGMA user_version").fetchone()
     assert application_id == 0x47504B47  # 'GPKG'
     assert user_version == 10200 and GPKG_VERSION == "1.2"
-    meta = pyogrio.read_info(out, layer="fixes")["dataset_metadata"]
+    meta = read_provenance(out)  # its own table: GDAL metadata would leave a .aux.xml
     assert json.loads(meta["parameters"])["order"] == 6
     assert json.loads(meta["column_mapping"])["Easting"] == "easting_raw"
 
@@ -49,7 +49,7 @@ def test_case_insensitive_collisions_get_a_suffix(small_survey, tmp_path):
     out = write_geopackage(tmp_path / "s.gpkg", small_survey, correct(small_survey, "raw"))
     back = pyogrio.read_dataframe(out, layer="fixes")
     assert "EASTING_input" in back.columns and "fid_input" in back.columns
-    meta = pyogrio.read_info(out, layer="fixes")["dataset_metadata"]
+    meta = read_provenance(out)
     mapping = json.loads(meta["column_mapping"])
     assert mapping["EASTING"] == "EASTING_input"
 
