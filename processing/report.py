@@ -177,7 +177,7 @@ def plan_report(
     from .pipeline import DEFAULT_SPACING, process_survey
 
     defaults = inspect.signature(process_survey).parameters
-    notes = []
+    notes, dropped = [], []
 
     def choose(label, given, taken):
         if given is None or given != AUTO:
@@ -193,9 +193,10 @@ def plan_report(
                 f"The {label} channel `{guess}` (guessed from its name) has fewer than "
                 f"{MIN_READINGS} numeric readings and is left out."
             )
+            dropped.append(guess)
             return None
         notes.append(
-            f"{label} channel not given: `{guess}`, chosen by its name "
+            f"{label[0].upper()}{label[1:]} channel not given: `{guess}`, chosen by its name "
             f"(name another with `{'emi' if label == 'EMI' else 'mag'}_channel`)."
         )
         return guess
@@ -219,6 +220,8 @@ def plan_report(
     if emi is None and mag is None and not grid_only:
         if emi_channel is None and mag_channel is None:
             notes.append("No channel chosen: the report shows positions and motion only.")
+        elif dropped:
+            notes.append("No channel left to grid: the report shows positions and motion only.")
         else:
             listed = ", ".join(f"`{c}`" for c in survey.channels) or "none"
             notes.append(
@@ -435,7 +438,9 @@ def run_report(survey_path, out_dir, *, kernel_name="python3", notebook=None, **
             raise OutputError("the output folder is a file", path=out_dir, fix="give a folder")
         # a survey that cannot be read fails here, before a kernel starts or a file is made
         survey = read_survey(survey_path, crs=params.get("crs", _default(notebook, "crs")))
-        check_report_options(survey, **params)
+        # a channel left to AUTO is the notebook's to guess: only named ones are checked
+        named = {k: v for k, v in params.items() if not (k.endswith("_channel") and v == AUTO)}
+        check_report_options(survey, **named)
         out_dir.mkdir(parents=True, exist_ok=True)
         executed = out_dir / "survey_report.ipynb"
         parameters = {"survey_path": str(survey_path), "out_dir": str(out_dir), **params}

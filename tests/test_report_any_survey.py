@@ -218,3 +218,11 @@ def test_cli_report_without_channels(tmp_path):
     assert done.returncode == 0, done.stderr
     assert done.stdout.strip() == f"report: {out / 'survey_report.html'}"
     assert "positions and motion only" in (out / "survey_report.html").read_text()
+
+
+def test_report_takes_auto_channels_explicitly(tmp_path):
+    ensure_kernel()
+    survey = _example_copy(tmp_path, "bare.csv", drop=("EM61", "MAG"))
+    out = tmp_path / "report"
+    html = run_report(survey, out, kernel_name=KERNEL, emi_channel=AUTO, mag_channel=AUTO)
+    assert html.is_file() and "positions and motion only" in html.read_text()
