@@ -26,6 +26,7 @@ __all__ = [
     "MAX_GRID_CELLS",
     "ORDER_METHODS",
     "SENSOR_HEIGHT_RANGE",
+    "WIDTH_SIGMAS",
     "check_correct_options",
     "check_geopackage_output",
     "check_grid_area",
@@ -49,6 +50,9 @@ MAX_GRID_CELLS = 50_000_000
 #: Columns of one GeoPackage table, fid and geometry included (SQLite's default
 #: SQLITE_MAX_COLUMN, which GDAL's GeoPackage driver enforces).
 GEOPACKAGE_MAX_COLUMNS = 2000
+#: Width of a set of fixes, in standard deviations across their main direction, for
+#: :func:`check_grid_area` (a uniform strip w wide is 1.15 w; two passes d apart, 2 d).
+WIDTH_SIGMAS = 4.0
 #: The correction methods that use a filter order.
 ORDER_METHODS = ("lpf", "linear-predictive")
 
@@ -222,10 +226,23 @@ Fix: give it in m (e.g. --antenna-height 1.2).
         raise SurveyError(f"unknown window {window!r}", fix=f"choose one of {', '.join(WINDOWS)}")
     _check_order(method, order, survey)
     _check_antenna(antenna_height, antenna_offset)
+    if method == "imu" and antenna_height is None:
+        raise SurveyError(
+            "--method imu needs the antenna height above the ground point "
+            f"({_named('antenna_height')}) to undo the mast's tilt",
+            path=getattr(survey, "source", None),
+            fix="pass --antenna-height M (and --antenna-offset FWD,LEFT,UP if the antenna is "
+            "not on the mast axis), or use --method smoother",
+        )
 
 
-def _principal_extents(easting, northing):
-    """Extents (m) of points along their major and minor principal axes."""
+def _length_and_width(easting, northing):
+    """Length (m, full extent along the major principal axis) and width of points.
+
+    The width is :data:`WIDTH_SIGMAS` standard deviations across the major axis, not
+    the full extent: one pass recorded with centimetres of GPS noise is a line, not
+    an area, however far its noisiest fix strays.
+    """
     xy = np.column_stack([easting, northing])
     if len(xy) == 0:
         return 0.0, 0.0
@@ -235,15 +252,15 @@ def _principal_extents(easting, northing):
         return 0.0, 0.0
     centred /= scale
     _, axes = np.linalg.eigh(centred.T @ centred)
-    along = centred @ axes  # columns: minor then major axis (eigh sorts ascending)
-    width, length = (float(v) * scale for v in np.ptp(along, axis=0))
-    return length, width
+    across, along = (centred @ axes).T  # eigh sorts ascending: minor axis first
+    return float(np.ptp(along)) * scale, WIDTH_SIGMAS * float(np.std(across)) * scale
 
 
 def check_grid_area(easting, northing, spacing, *, path=None):
     """Refuse points that cover no area: all at one point, or along one line.
 
-    A grid needs fixes spread at least one cell across in both directions:
+    A grid needs fixes spread at least one cell across in both directions
+    (:data:`WIDTH_SIGMAS` standard deviations across their main direction):
     interpolation (Delaunay) has no triangle to fill otherwise.
 
     Parameters
@@ -261,36 +278,31 @@ def check_grid_area(easting, northing, spacing, *, path=None):
 
     Examples
     --------
-    >>> check_grid_area([0.0, 1.0, 0.0], [0.0, 0.0, 1.0], 0.1)
+    >>> check_grid_area([0.0, 1.0, 0.0, 1.0], [0.0, 0.0, 1.0, 1.0], 0.1)
     >>> check_grid_area([0.0, 1.0, 2.0], [0.0, 1.0, 2.0], 0.1)
     Traceback (most recent call last):
     ...
-    processing.errors.ValueRangeError: the 3 fixes lie along one line (2.83 m long, 0 m \
-across): a grid needs fixes spread over an area at least one cell (0.1 m) across. Fix: survey \
-more than one pass, or use `cartgps correct` for the positions alone.
+    processing.errors.ValueRangeError: the 3 fixes span 2.83 m by about 0 m: a grid needs \
+fixes spread over an area at least one cell (0.1 m) across both ways. Fix: survey more than \
+one pass over an area, or use `cartgps correct` for the positions alone.
     """
     e = np.asarray(easting, float).ravel()
     n = np.asarray(northing, float).ravel()
     ok = np.isfinite(e) & np.isfinite(n)
-    length, width = _principal_extents(e[ok], n[ok])
+    length, width = _length_and_width(e[ok], n[ok])
     if width >= spacing:
         return
-    count = int(ok.sum())
-    if length < spacing:
-        where = (
-            "are all at one point (the cart never moved)"
-            if length == 0
-            else f"all lie within {length:.3g} m"
-        )
-        fix = "survey over an area, or use `cartgps correct` for the positions alone"
-        if length > 0:
-            fix = f"choose a --spacing under {length:.3g} m, or " + fix
-    else:
-        where = f"lie along one line ({length:.3g} m long, {width:.3g} m across)"
-        fix = "survey more than one pass, or use `cartgps correct` for the positions alone"
+    where = (
+        "are all at one point (the cart never moved)"
+        if length == 0
+        else f"span {length:.3g} m by about {width:.2g} m"
+    )
+    fix = "survey more than one pass over an area, or use `cartgps correct` for the positions alone"
+    if 0 < length < spacing:
+        fix = f"choose a --spacing under {length:.2g} m, or {fix}"
     raise ValueRangeError(
-        f"the {count} fixes {where}: a grid needs fixes spread over an area at least one "
-        f"cell ({spacing:g} m) across",
+        f"the {int(ok.sum())} fixes {where}: a grid needs fixes spread over an area at least "
+        f"one cell ({spacing:g} m) across both ways",
         path=path,
         fix=fix,
     )
@@ -502,8 +514,9 @@ def check_report_options(survey=None, **options):
 def check_geopackage_output(path, channels=(), *, overwrite=False):
     """Refuse, before the work, an output that :func:`processing.write_geopackage` would refuse.
 
-    The name must end in ``.gpkg``, and without ``overwrite`` no grid GeoTIFF of the
-    given channels (``<stem>_grid_<channel>.tif``) may exist beside it.
+    The name must end in ``.gpkg``; no two channels may share a raster table name
+    (:func:`processing.export.grid_table_name`); and without ``overwrite`` no grid
+    GeoTIFF of the given channels (``<stem>_grid_<channel>.tif``) may exist beside it.
 
     Parameters
     ----------
@@ -536,6 +549,16 @@ file name ending in .gpkg.
         raise OutputError(
             "the output must be a GeoPackage", path=path, fix="give a file name ending in .gpkg"
         )
+    tables = [grid_table_name(channel) for channel in channels]
+    for table in set(tables):
+        twins = [str(c) for c, t in zip(channels, tables, strict=True) if t == table]
+        if len(twins) > 1:
+            raise OutputError(
+                f"the channels {' and '.join(map(repr, twins))} would share the raster "
+                f"table {table} (its name ignores case and punctuation): one grid would be lost",
+                path=path,
+                fix="rename one of the columns in the input",
+            )
     for channel in channels:
         car = path.with_name(f"{path.stem}_{grid_table_name(channel)}.tif")
         if car.exists() and not overwrite:

@@ -11,7 +11,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import pandas as pd
 
-from ._validation import check_process_options
+from ._validation import check_grid_area, check_process_options
 from .gridding import Grid
 from .targets import background_level
 
@@ -615,6 +615,8 @@ def process_survey(
         survey, method, antenna_height=antenna_height, antenna_offset=antenna_offset
     )
     east, north = correction.easting, correction.northing
+    # the correction may straighten one noisy pass into a line: no grid then either
+    check_grid_area(east, north, spacing, path=survey.source)
     line = survey.get("line")
     channels = [
         (kind, ch, height)

@@ -86,6 +86,11 @@ def still_or_straight(path, kind, n=400, seed=0):
         east, north = np.full(n, 500000.0), np.full(n, 4100000.0)
     elif kind == "straight":
         east, north = 500000.0 + 0.05 * np.arange(n), np.full(n, 4100000.0)
+    elif kind == "one noisy pass":  # 2 cm of GPS noise about one line
+        east = 500000.0 + 0.05 * np.arange(n) + rng.normal(0, 0.02, n)
+        north = 4100000.0 + rng.normal(0, 0.02, n)
+    elif kind == "noisy still":  # a cart standing, its fixes a few centimetres apart
+        east, north = 500000.0 + rng.normal(0, 0.02, n), 4100000.0 + rng.normal(0, 0.02, n)
     else:  # one diagonal line, exactly collinear
         east, north = 500000.0 + 0.05 * np.arange(n), 4100000.0 + 0.05 * np.arange(n)
     pd.DataFrame(
@@ -94,9 +99,9 @@ def still_or_straight(path, kind, n=400, seed=0):
     return path
 
 
-@pytest.mark.parametrize("kind", ["still", "straight", "diagonal"])
+@pytest.mark.parametrize("kind", ["still", "straight", "diagonal", "one noisy pass", "noisy still"])
 def test_process_on_a_cart_that_never_covered_an_area_says_so(tmp_path, capsys, kind):
-    path = still_or_straight(tmp_path / f"{kind}.csv", kind)
+    path = still_or_straight(tmp_path / f"{kind.replace(' ', '_')}.csv", kind)
     out = tmp_path / "out.gpkg"
     argv = ["process", path, "--crs", "EPSG:32616", "--emi-channel", "EM61", "--out", out]
     message = refused(capsys, argv, out, path.name, "a grid needs fixes spread over an area")
@@ -353,3 +358,22 @@ def test_a_campaign_refuses_a_too_wide_survey_and_processes_the_others(tmp_path,
     assert status == 2 and "Traceback" not in err, err
     assert "wide.csv" in err and "2001 columns" in err and "Fix:" in err, err
     assert (out / "narrow.gpkg").exists() and not (out / "wide.gpkg").exists()
+
+
+def test_imu_without_the_mast_height_is_refused_before_reading(tmp_path, capsys):
+    # the option alone decides it: not even a missing survey is looked at first
+    out = tmp_path / "i.gpkg"
+    argv = ["correct", tmp_path / "not_read.csv", "--method", "imu", "--out", out]
+    refused(capsys, argv, out, "imu", "--antenna-height")
+
+
+def test_two_channels_that_would_share_one_grid_layer_are_refused(tmp_path, capsys, no_correction):
+    path = cart_survey(tmp_path / "twin.csv")
+    frame = pd.read_csv(path)
+    frame["EM_61"] = frame["EM61"]
+    frame["EM 61"] = frame["EM61"] + 1.0  # another column, but one raster table name
+    frame.to_csv(path, index=False)
+    out = tmp_path / "t.gpkg"
+    argv = ["process", path, "--emi-channel", "EM_61", "--mag-channel", "EM 61"]
+    argv += ["--field-inclination", "65", "--field-declination", "2", "--out", out]
+    refused(capsys, argv, out, "grid_em_61", "'EM_61'", "'EM 61'")
