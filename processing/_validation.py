@@ -243,16 +243,18 @@ def _length_and_width(easting, northing):
     the full extent: one pass recorded with centimetres of GPS noise is a line, not
     an area, however far its noisiest fix strays.
     """
-    xy = np.column_stack([easting, northing])
-    if len(xy) == 0:
+    if len(easting) == 0:
         return 0.0, 0.0
-    centred = xy - xy.mean(axis=0)  # local origin: UTM-sized squares would lose the width
-    scale = float(np.max(np.abs(centred)))
+    # local origin: UTM-sized squares would lose the width
+    de, dn = easting - easting.mean(), northing - northing.mean()
+    scale = float(max(np.max(np.abs(de)), np.max(np.abs(dn))))
     if scale == 0:
         return 0.0, 0.0
-    centred /= scale
-    _, axes = np.linalg.eigh(centred.T @ centred)
-    across, along = (centred @ axes).T  # eigh sorts ascending: minor axis first
+    de, dn = de / scale, dn / scale
+    moments = np.array([[de @ de, de @ dn], [de @ dn, dn @ dn]])
+    _, axes = np.linalg.eigh(moments)  # ascending: the minor axis first
+    across = axes[0, 0] * de + axes[1, 0] * dn
+    along = axes[0, 1] * de + axes[1, 1] * dn
     return float(np.ptp(along)) * scale, WIDTH_SIGMAS * float(np.std(across)) * scale
 
 

@@ -377,3 +377,22 @@ def test_two_channels_that_would_share_one_grid_layer_are_refused(tmp_path, caps
     argv = ["process", path, "--emi-channel", "EM_61", "--mag-channel", "EM 61"]
     argv += ["--field-inclination", "65", "--field-declination", "2", "--out", out]
     refused(capsys, argv, out, "grid_em_61", "'EM_61'", "'EM 61'")
+
+
+@pytest.mark.parametrize("azimuth", [0.0, 30.0, 90.0, 135.0])
+def test_grid_area_width_is_the_strips_whatever_its_direction(azimuth):
+    # a uniform strip w wide is 4 sd = 4 w / sqrt(12) = 1.15 w wide: 0.05 m is no area at
+    # 0.1 m cells, 0.2 m is; the direction and the UTM-sized origin must not matter
+    from processing._validation import check_grid_area
+
+    rng = np.random.default_rng(5)
+    along, a = rng.uniform(0, 50, 5000), np.radians(azimuth)
+    for width, ok in ((0.05, False), (0.2, True)):
+        across = rng.uniform(0, width, along.size)
+        east = 500000.0 + along * np.sin(a) + across * np.cos(a)
+        north = 4100000.0 + along * np.cos(a) - across * np.sin(a)
+        if ok:
+            check_grid_area(east, north, 0.1)
+        else:
+            with pytest.raises(SurveyError, match="by about 0.058 m"):
+                check_grid_area(east, north, 0.1)
