@@ -153,6 +153,16 @@ def test_error_after_the_progress_bar_starts_on_its_own_line(mounts, survey):
     assert stderr[at:].rstrip("\n").count("\n") == 0  # one message, alone on its line
 
 
+# A shell running pytest in the background hands its children SIGINT ignored; Python then
+# never raises KeyboardInterrupt. Restore the default, then exec the console script itself.
+WITH_CTRL_C = [
+    sys.executable,
+    "-c",
+    "import os, signal, sys; signal.signal(signal.SIGINT, signal.SIG_DFL); "
+    "os.execv(sys.argv[1], sys.argv[1:])",
+]
+
+
 def read_until(proc, marker, timeout=120.0):
     """Read the child's stderr (a pipe) until ``marker`` appears; return what was read."""
     seen = b""
@@ -174,7 +184,16 @@ def test_ctrl_c_is_status_130_one_line_and_nothing_left(tmp_path, survey, marker
     out.mkdir()
     env = {k: v for k, v in os.environ.items() if k != "TQDM_DISABLE"}
     proc = subprocess.Popen(
-        [CARTGPS, "process", str(survey), "--emi-channel", "EM61", "--out", str(out / "o.gpkg")],
+        [
+            *WITH_CTRL_C,
+            CARTGPS,
+            "process",
+            str(survey),
+            "--emi-channel",
+            "EM61",
+            "--out",
+            str(out / "o.gpkg"),
+        ],
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         env=env,
