@@ -213,7 +213,11 @@ def _cmd_process(args):
     from .pipeline import process_survey
     from .readers import read_survey
 
-    single = len(args.survey) == 1 and Path(args.survey[0]).is_file()
+    # one file, or one stream (a pipe as /dev/stdin, a character device), is one survey
+    named = Path(args.survey[0])
+    single = len(args.survey) == 1 and (
+        named.is_file() or named.is_fifo() or named.is_char_device()
+    )
     # a campaign without a channel corrects positions only
     check_process_options(
         require_channel=single and not args.scheduler,

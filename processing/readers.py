@@ -304,6 +304,24 @@ def _nmea_despite_nul(head):
     return nmea >= max(1, min(len(clean), 40) // 2)
 
 
+def _delimited_despite_nul(path, head):
+    """Whether a head with NUL bytes is delimited text with a few lines of NULs.
+
+    The other lines must be text (no control bytes) and at least twice as many; a picture,
+    an archive or random bytes have control bytes on almost every line.
+    """
+    if len(head) == _SNIFF_BYTES:  # the last line may be cut anywhere
+        head = head[: max(head.rfind(b"\n"), 0)]
+    lines = [ln for ln in re.split(rb"\r\n|\r|\n", head) if ln.strip()]
+    clean = [ln for ln in lines if b"\x00" not in ln]
+    if len(clean) < 2 or len(clean) < 2 * (len(lines) - len(clean)):
+        return False
+    text = b"\n".join(clean)
+    if re.search(rb"[\x01-\x08\x0b\x0e-\x1f\x7f]", text):
+        return False
+    return _sniff(path, text) == "delimited"
+
+
 def _sniff(path, head):
     suffix = path.suffix.lower()
     # The content decides; the extension only where the content has no signature of its own.
@@ -320,6 +338,8 @@ def _sniff(path, head):
     if b"\x00" in head:
         if _nmea_despite_nul(head):
             return "nmea"  # the damaged lines become flagged rows
+        if _delimited_despite_nul(path, head):
+            return "delimited"  # so do these
         raise FormatError(
             "the file holds binary data (NUL bytes), not survey text",
             path=path,
@@ -463,6 +483,8 @@ class _Lines:
 
 
 def _read_delimited(path, text, crs, columns):
+    # lines of NUL bytes (blocks a logger never wrote) are blank while the layout is sniffed
+    text, nul_lines = _blank_nul_lines(text) if "\x00" in text else (text, [])
     split = _Lines(text)
     lines, masked = split.head, split.head_masked
     content = [i for i, ln in enumerate(masked) if ln.strip() and not _COMMENT_RE.match(ln)]
@@ -489,6 +511,9 @@ def _read_delimited(path, text, crs, columns):
             row=split.line(header_index),
             fix="export the survey again with its data rows",
         )
+    if nul_lines:  # then each becomes a row of empty cells
+        text = _nul_lines_as_empty_rows(path, text, nul_lines, sep, names, split.line(header_index))
+        split = _Lines(text)
     # Scanning a big file for comment lines is costly: only when a comment mark appears at all.
     # The rows pandas skips are records (a quoted field may span lines), as are these.
     if any(mark in text for mark in ("#", "//", "%")):
@@ -506,14 +531,16 @@ def _read_delimited(path, text, crs, columns):
         skipinitialspace=sep is not None,
         low_memory=False,
         engine="c",
+        keep_default_na=False,  # only blank cells are missing: a target named "NA" is text
+        na_values=[""],
     )
+
+    def read_as_text(positions):
+        return pd.read_csv(io.BytesIO(data), usecols=positions, dtype=str, **options)
+
     try:
-        table = pd.read_csv(io.BytesIO(data), **options)
-        table = _keep_leading_zeros(
-            table,
-            data,
-            lambda cols: pd.read_csv(io.BytesIO(data), usecols=cols, dtype=str, **options),
-        )
+        table = _read_table(data, options, [""], decimal)
+        table = _keep_leading_zeros(table, data, read_as_text)
     except (pd.errors.ParserError, ValueError) as exc:
         raise FormatError(
             f"the rows do not split into the header's {len(names)} columns ({exc})",
@@ -521,6 +548,8 @@ def _read_delimited(path, text, crs, columns):
             fix="check the separator and quoting of that line",
         ) from None
     table.columns = names if len(names) == table.shape[1] else [str(c) for c in table.columns]
+    if nul_lines:
+        _flag_nul_rows(table, _data_rows_of_lines(split, header_index, nul_lines))
 
     def line_of(rows):
         return _data_line_numbers(split, header_index, rows)
@@ -528,10 +557,138 @@ def _read_delimited(path, text, crs, columns):
     return _build_survey(path, table, crs, columns, line_of, fmt="delimited", parse=True)
 
 
+#: Cells that mean "no value" in a column of numbers (pandas' default markers), besides blank
+#: ones. In a column holding other text they are text: a target "NA", a note "null".
+_MISSING_MARKERS = frozenset(
+    "#N/A|#N/A N/A|#NA|-1.#IND|-1.#QNAN|-NaN|-nan|1.#IND|1.#QNAN|<NA>|N/A|NA|NULL|NaN|None|"
+    "n/a|nan|null".split("|")
+)
+#: The ``fix_problem`` of a row whose line held NUL bytes, as NMEA logs say it.
+_NUL_PROBLEM = "NUL bytes"
+
+
+def _read_table(data, options, blank, decimal="."):
+    """``pandas.read_csv`` of ``data``, with missing markers missing in columns of numbers only.
+
+    Cells in ``blank`` are missing everywhere; the markers of :data:`_MISSING_MARKERS`
+    (``NA``, ``nan``, ``null``) only in a column of numbers, so that a target named "NA" or
+    a note "null" stays text. Which columns hold numbers is judged on the first 1,000 rows,
+    so that the file is read once; columns that turn out otherwise are read again.
+    """
+
+    def read(**how):
+        return pd.read_csv(io.BytesIO(data), **{**options, **how})
+
+    sample = read(nrows=1000, na_values=blank)
+    numeric = {name for name in sample.columns if _holds_numbers(sample[name], decimal)}
+    markers = [*blank, *_MISSING_MARKERS]
+    table = read(na_values={n: markers if n in numeric else blank for n in sample.columns})
+    text_after_all = [i for i, n in enumerate(table.columns) if n in numeric and _is_text(table[n])]
+    if text_after_all:  # a marker there was text: read as written
+        again = read(usecols=text_after_all, na_values=blank)
+        for position, name in zip(text_after_all, again.columns, strict=True):
+            table[table.columns[position]] = again[name]
+    numbers_after_all = [
+        i
+        for i, n in enumerate(table.columns)
+        if n not in numeric
+        and _is_text(table[n])
+        and table[n].isin(_MISSING_MARKERS).any()
+        and _holds_numbers(table[n], decimal)
+    ]
+    if numbers_after_all:  # numbers with markers after the first rows
+        again = read(usecols=numbers_after_all, na_values=markers)
+        for position, name in zip(numbers_after_all, again.columns, strict=True):
+            if not _is_text(again[name]):
+                table[table.columns[position]] = again[name]
+    return table
+
+
+def _is_text(col):
+    return pd.api.types.is_object_dtype(col) or pd.api.types.is_string_dtype(col)
+
+
+def _holds_numbers(col, decimal="."):
+    """Whether a column read with markers as text holds numbers (its first 1,000 others)."""
+    if pd.api.types.is_bool_dtype(col):
+        return False
+    if pd.api.types.is_numeric_dtype(col):
+        return bool(col.notna().any())
+    if not _is_text(col):
+        return False
+    others = col[~col.isin(_MISSING_MARKERS)].dropna().iloc[:1000].astype(str)
+    if decimal != ".":
+        others = others.str.replace(decimal, ".", regex=False)
+    return len(others) > 0 and bool(pd.to_numeric(others, errors="coerce").notna().all())
+
+
+def _blank_nul_lines(text):
+    """The text with every line holding NUL bytes emptied, and those lines (1-based)."""
+    parts = re.split(r"(\r\n|\r|\n)", text)  # lines at even indices, their breaks between
+    nul_lines = []
+    for index in range(0, len(parts), 2):
+        if "\x00" in parts[index]:
+            parts[index] = ""
+            nul_lines.append(index // 2 + 1)
+    return "".join(parts), nul_lines
+
+
+def _nul_lines_as_empty_rows(path, text, nul_lines, sep, names, header_line):
+    """The blanked NUL lines as rows of empty cells; a FormatError where none can be formed."""
+    first = nul_lines[0]
+    if first <= header_line:
+        raise FormatError(
+            "the line holds NUL bytes (data the logger never wrote) at or before the header",
+            path=path,
+            row=first,
+            fix="restore the header line from another export of the survey",
+        )
+    if sep is None or len(names) < 2:
+        raise FormatError(
+            "the line holds NUL bytes (data the logger never wrote); in a file separated by "
+            "spaces it cannot be kept as a row of empty cells",
+            path=path,
+            row=first,
+            fix="delete the line, or export the survey with a comma or tab separator",
+        )
+    empty_row = sep * (len(names) - 1)
+    parts = re.split(r"(\r\n|\r|\n)", text)
+    for line in nul_lines:
+        parts[2 * (line - 1)] = empty_row
+    return "".join(parts)
+
+
+def _data_rows_of_lines(split, header_index, wanted_lines):
+    """0-based data rows of the records starting on the given 1-based physical lines."""
+    wanted = set(wanted_lines)
+    rows, row = [], -1
+    for index, masked in enumerate(split.all_masked()):
+        if index <= header_index or not masked.strip() or _COMMENT_RE.match(masked):
+            continue
+        row += 1
+        if split.line(index) in wanted:
+            rows.append(row)
+    return rows
+
+
+def _flag_nul_rows(table, rows):
+    """Say which rows were NUL bytes in ``fix_problem`` (the input's own, if it has one).
+
+    Their cells are empty, so they have no fix.
+    """
+    name = next((c for c in table.columns if str(c).lower() == "fix_problem"), "fix_problem")
+    if name in table.columns:
+        problems = table[name].to_numpy(dtype=object, copy=True)
+    else:
+        problems = np.full(len(table), "", dtype=object)
+    problems[rows] = _NUL_PROBLEM
+    table[name] = problems
+
+
 # Bytes after which a field's first character may follow (a separator, a line break, a quote, a
 # sign): a zero there followed by a digit starts "007", "-01" (not "0", "0.5" nor "10").
 _FIELD_START = np.zeros(256, dtype=bool)
-_FIELD_START[list(b",;\t \n\r\"+-")] = True
+_FIELD_START[list(b',;\t \n\r"+-')] = True
 
 
 def _may_hold_leading_zeros(data):
@@ -658,16 +815,17 @@ def _read_geosoft(path, text, crs, columns):
             path=path,
             fix="export the survey again with its data rows",
         )
+    data = "\n".join(data_lines).encode("utf-8")
+    # "*" is Geosoft's dummy; "NA", "nan"... are missing among numbers, text among text
+    options = dict(sep=r"\s+", header=None, names=header, engine="c", low_memory=False)
+    options.update(keep_default_na=False, na_values=["*"])
+
+    def read_as_text(positions):
+        return pd.read_csv(io.BytesIO(data), usecols=positions, dtype=str, **options)
+
     try:
-        table = pd.read_csv(
-            io.StringIO("\n".join(data_lines)),
-            sep=r"\s+",
-            header=None,
-            names=header,
-            na_values=["*"],
-            engine="c",
-            low_memory=False,
-        )
+        table = _read_table(data, options, ["*"])
+        table = _keep_leading_zeros(table, data, read_as_text)
     except (pd.errors.ParserError, ValueError) as exc:
         raise FormatError(
             f"the data lines do not split into the header's {len(header)} columns ({exc})",
@@ -680,7 +838,8 @@ def _read_geosoft(path, text, crs, columns):
             dummy = np.isclose(col.to_numpy(float), -1e32, rtol=1e-6, atol=0.0)
             if dummy.any():
                 table[name] = col.mask(dummy)
-    if "line" not in {c.lower() for c in table.columns}:
+    # without Line/Tie blocks the rows are one unnamed line, as a CSV without a line column
+    if "line" not in {c.lower() for c in table.columns} and any(labels):
         table.insert(0, "Line", pd.array(labels, dtype=object))
         # the block lines are the survey's lines: a Track or Pass column is carried beside them
         columns = {"line": "Line", **columns}
@@ -877,7 +1036,8 @@ def _numeric_or_error(path, table, name, line_of, *, strict):
     # Judge the distinct values, not every cell: a million-row text column holds few.
     counts = col.value_counts(dropna=True)
     distinct = pd.Series(counts.index, dtype=object)
-    filled = distinct.astype(str).str.strip().to_numpy() != ""
+    stripped = distinct.astype(str).str.strip()
+    filled = ((stripped != "") & ~stripped.isin(_MISSING_MARKERS)).to_numpy()  # "NA": no value
     is_text = filled & pd.to_numeric(distinct, errors="coerce").isna().to_numpy()
     n_present = int(counts.to_numpy()[filled].sum())
     n_bad = int(counts.to_numpy()[is_text].sum())
@@ -922,7 +1082,8 @@ def _parse_time(path, table, name, line_of):
     if pd.api.types.is_numeric_dtype(col):
         return col.to_numpy(float)
     numeric = pd.to_numeric(col, errors="coerce")
-    present = col.notna() & (col.astype(str).str.strip() != "")
+    stripped = col.astype(str).str.strip()
+    present = col.notna() & (stripped != "") & ~stripped.isin(_MISSING_MARKERS)
     if not (present & numeric.isna()).any():
         return numeric.to_numpy(float)
     text = col.astype(str).str.strip()
