@@ -133,23 +133,15 @@ def _check_new_output(path, overwrite, *inputs):
     return check_output(path, overwrite=overwrite, inputs=inputs)
 
 
-def _write_csv_atomically(tables, overwrite):
-    """Write each (frame, path) as CSV: all or none, never over a file a concurrent run wrote."""
-    from .outputs import writing
-
-    with writing([path for _, path in tables], overwrite=overwrite) as tmps:
-        for (frame, _), tmp in zip(tables, tmps, strict=True):
-            frame.to_csv(tmp, index=False)
-
-
 def _cmd_simulate(args):
+    from .outputs import write_csv_tables
     from .simulate import simulate
 
     out = _check_new_output(args.out, args.overwrite)
     truth_path = out.with_name(f"{out.stem}_truth{out.suffix}")
     _check_new_output(truth_path, args.overwrite)
     sim = simulate(args.name, sigma2=args.sigma2, rho=args.rho, seed=args.seed)
-    _write_csv_atomically([(sim.data, out), (sim.truth, truth_path)], args.overwrite)
+    write_csv_tables([(sim.data, out), (sim.truth, truth_path)], overwrite=args.overwrite)
     print(f"wrote {len(sim.data)} fixes to {out} (truth in {truth_path})")
     return 0
 
@@ -386,7 +378,7 @@ def _cmd_study(args):
         report = study.table.pivot_table(
             index=["model", "simulation", "parameter"], columns="variance", values="rms_error"
         ).reset_index()
-    written = study.to_csv(out)
+    written = study.to_csv(out, overwrite=args.overwrite)
     with pd.option_context("display.width", 120, "display.max_columns", 20):
         print(report.to_string(index=False))
     print("wrote " + ", ".join(str(p) for p in written))

@@ -28,6 +28,7 @@ __all__ = [
     "partial_path",
     "remove_stale_partials",
     "user_path",
+    "write_csv_tables",
     "writing",
 ]
 
@@ -330,3 +331,33 @@ def writing(paths, *, overwrite=False):
     finally:
         for tmp in tmps:
             _remove(tmp)
+
+
+def write_csv_tables(tables, *, overwrite=False):
+    """Write each ``(frame, path)`` as CSV through :func:`writing`: all of them or none.
+
+    Parameters
+    ----------
+    tables : sequence of (pandas.DataFrame, str or Path)
+        The tables and where each goes, the first one claiming the job.
+    overwrite : bool
+        Whether existing files may be replaced.
+
+    Returns
+    -------
+    list of Path
+        The files written.
+
+    Examples
+    --------
+    >>> import tempfile, pathlib
+    >>> import pandas as pd
+    >>> out = pathlib.Path(tempfile.mkdtemp()) / "t.csv"
+    >>> [p.name for p in write_csv_tables([(pd.DataFrame({"a": [1]}), out)])]
+    ['t.csv']
+    """
+    paths = [Path(path) for _, path in tables]
+    with writing(paths, overwrite=overwrite) as tmps:
+        for (frame, _), tmp in zip(tables, tmps, strict=True):
+            frame.to_csv(tmp, index=False)
+    return paths

@@ -37,6 +37,7 @@ import pandas as pd
 
 from .errors import SurveyError
 from .filters import WINDOWS, linear_predictive, lowpass
+from .outputs import write_csv_tables
 from .simulate import IDEALIZED_PATHS, gps_errors, idealized_curvature, idealized_path
 from .tasks import map_tasks
 
@@ -443,14 +444,16 @@ class FilterStudy:
     best_order: pd.DataFrame
     parameters: dict = field(default_factory=dict)
 
-    def to_csv(self, path):
-        """Write ``summary`` to ``path`` and the other tables beside it.
+    def to_csv(self, path, *, overwrite=True):
+        """Write ``summary`` to ``path`` and the other tables beside it, all or none.
 
         Parameters
         ----------
         path : str or Path
             The summary CSV; ``<stem>_by_measurement.csv`` and ``<stem>_best_order.csv``
             go in the same folder.
+        overwrite : bool
+            Whether existing files may be replaced.
 
         Returns
         -------
@@ -467,17 +470,12 @@ class FilterStudy:
         ['filters.csv', 'filters_by_measurement.csv', 'filters_best_order.csv']
         """
         path = Path(path)
-        stem = path.stem
-        out = [
-            path,
-            path.with_name(f"{stem}_by_measurement.csv"),
-            path.with_name(f"{stem}_best_order.csv"),
-        ]
-        for table, target in zip(
-            (self.summary, self.by_measurement, self.best_order), out, strict=True
-        ):
-            table.to_csv(target, index=False)
-        return out
+        tables = (
+            (self.summary, path),
+            (self.by_measurement, path.with_name(f"{path.stem}_by_measurement.csv")),
+            (self.best_order, path.with_name(f"{path.stem}_best_order.csv")),
+        )
+        return write_csv_tables(tables, overwrite=overwrite)
 
 
 def gps_filter_study(
@@ -765,8 +763,15 @@ class MotionStudy:
     summary: pd.DataFrame
     parameters: dict = field(default_factory=dict)
 
-    def to_csv(self, path):
-        """Write ``summary`` to ``path`` and the per-realization table beside it.
+    def to_csv(self, path, *, overwrite=True):
+        """Write ``summary`` to ``path`` and the per-realization table beside it, all or none.
+
+        Parameters
+        ----------
+        path : str or Path
+            The summary CSV.
+        overwrite : bool
+            Whether existing files may be replaced.
 
         Returns
         -------
@@ -774,10 +779,11 @@ class MotionStudy:
             The files written: ``path`` and ``<stem>_realizations.csv``.
         """
         path = Path(path)
-        out = [path, path.with_name(f"{path.stem}_realizations.csv")]
-        self.summary.to_csv(out[0], index=False)
-        self.realizations.to_csv(out[1], index=False)
-        return out
+        tables = (
+            (self.summary, path),
+            (self.realizations, path.with_name(f"{path.stem}_realizations.csv")),
+        )
+        return write_csv_tables(tables, overwrite=overwrite)
 
     def crossover(self):
         """How the report's HMM-vs-LPF crossover and the smoother's gain came out.
@@ -1044,11 +1050,15 @@ class SensitivityStudy:
     table: pd.DataFrame
     parameters: dict = field(default_factory=dict)
 
-    def to_csv(self, path):
-        """Write the table; returns the list of files written."""
-        path = Path(path)
-        self.table.to_csv(path, index=False)
-        return [path]
+    def to_csv(self, path, *, overwrite=True):
+        """Write the table (``overwrite``: whether an existing file may be replaced).
+
+        Returns
+        -------
+        list of Path
+            The file written.
+        """
+        return write_csv_tables([(self.table, path)], overwrite=overwrite)
 
 
 def dipole_sensitivity(

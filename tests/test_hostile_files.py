@@ -93,6 +93,15 @@ WRITES = {
     "process": lambda src, out: ("process", src, "--emi-channel", "EM61", "--out", out / "o.gpkg"),
     "campaign": lambda src, out: ("process", src.parent, "--out", out / "campaign"),
     "simulate": lambda src, out: ("simulate", "realistic", "--out", out / "o.csv"),
+    # three CSVs of about 0.9 MB in all, more than the 64 KiB disk holds
+    "study": lambda src, out: (
+        "study",
+        "gps-filters",
+        "--realizations",
+        "2",
+        "--out",
+        out / "s.csv",
+    ),
 }
 
 
