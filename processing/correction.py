@@ -278,7 +278,9 @@ def _tilt_source(method, survey, antenna_height):
     if antenna_height is None:
         return {"tilt_source": "none", "tilt_reason": "no antenna height given"}
     if method != "smoother":
-        return {"tilt_source": "none", "tilt_reason": f"method '{method}' does not correct tilt"}
+        # given, but ignored by this method: say so (the filters panel compares methods with one)
+        why = f"method {method} does not use --antenna-height"
+        return {"tilt_source": "none", "tilt_reason": why}
     if _track_tilt_usable(survey):
         return {"tilt_source": "elevation profile"}
     if survey.get("elevation") is None:

@@ -22,6 +22,7 @@ __all__ = [
     "check_projected_fit",
     "project_lonlat",
     "utm_crs_for",
+    "utm_outside",
 ]
 
 #: A local engineering CRS in metres, for projected text input with no CRS known.
@@ -199,9 +200,7 @@ omit --crs to read them as a local grid in metres, or name the CRS they were rec
         return
     if utm is not None:
         zone, (e_lo, e_hi), (n_lo, n_hi) = utm
-        e, n = east[rows], north[rows]
-        out_east = (e < e_lo) | (e > e_hi)
-        out_north = ~out_east & ((n < n_lo) | (n > n_hi))
+        out_east, out_north = utm_outside(east[rows], north[rows], crs)
     else:  # a sample of the fixes, to the CRS's geographic coordinates
         if rows.size > _AREA_SAMPLE:
             rows = rows[np.linspace(0, rows.size - 1, _AREA_SAMPLE).astype(int)]
@@ -254,6 +253,45 @@ omit --crs to read them as a local grid in metres, or name the CRS they were rec
         fix="omit --crs to read them as a local grid in metres, or name the CRS they were "
         "recorded in",
     )
+
+
+def utm_outside(easting, northing, crs):
+    """Masks of fixes outside a UTM zone's eastings, and (only) outside its northings.
+
+    The ranges are :data:`UTM_EASTING_M` and the hemisphere's :data:`UTM_NORTHING_M`.
+    :func:`check_projected_fit` refuses coordinates when most fixes are outside; the
+    readers flag the few that are (no fix).
+
+    Parameters
+    ----------
+    easting, northing : array_like
+        Coordinates (m) in ``crs``; non-finite entries are not outside.
+    crs : pyproj.CRS
+        The CRS the coordinates are said to be in.
+
+    Returns
+    -------
+    (numpy.ndarray, numpy.ndarray) or None
+        Boolean masks (out in easting; in easting but out in northing), or None when
+        ``crs`` is not a UTM zone in metres.
+
+    Examples
+    --------
+    >>> out_east, out_north = utm_outside([5e5, 5e4, 5e5], [4.1e6, 4.1e6, 9.9e6],
+    ...                                   pyproj.CRS("EPSG:32616"))
+    >>> out_east.tolist(), out_north.tolist()
+    ([False, True, False], [False, False, True])
+    """
+    utm = _utm_ranges(crs)
+    if utm is None:
+        return None
+    _, (e_lo, e_hi), (n_lo, n_hi) = utm
+    east = np.asarray(easting, float)
+    north = np.asarray(northing, float)
+    with np.errstate(invalid="ignore"):
+        out_east = (east < e_lo) | (east > e_hi)
+        out_north = ~out_east & ((north < n_lo) | (north > n_hi))
+    return out_east, out_north
 
 
 def check_geographic_fit(

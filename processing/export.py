@@ -763,7 +763,9 @@ def write_geopackage(
     ['fixes', 'track_raw', 'track_corrected', 'segments']
     """
     from . import __version__
+    from ._validation import check_layer_columns
 
+    check_layer_columns(survey)  # before any work: SQLite would refuse the layer at the end
     path = _check_output(path, survey, overwrite)
     grid_list = list(grids.values()) if isinstance(grids, dict) else list(grids or [])
     sidecars = [path.with_name(f"{path.stem}_{grid_table_name(g.channel)}.tif") for g in grid_list]

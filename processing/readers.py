@@ -41,11 +41,13 @@ import pyproj
 
 from .crs import (
     LOCAL_CRS_WKT,
+    MAX_PROJECTED_M,
     WGS84,
     check_geographic_fit,
     check_projected_fit,
     project_lonlat,
     utm_crs_for,
+    utm_outside,
 )
 from .errors import ColumnError, FormatError, ValueRangeError
 from .geonics import MAX_INTERP_GAP_S, MAX_NEAREST_S, read_geonics
@@ -90,6 +92,10 @@ _NUMERIC_ROLES = ("easting", "northing", "latitude", "longitude", "elevation") +
     "pitch",
     "heading",
 )
+#: No reading, time or attitude is this large (in magnitude) or larger: such a value is a
+#: logger's dummy (1e30, Geosoft's -1e32, a grid blank 1.70141e38) or an overflow, and
+#: it would overflow the float32 grids and the squares of the noise and fit statistics.
+DUMMY_MAGNITUDE = 1e30
 _COMMENT_RE = re.compile(r"^[ \t]*(?:#|//|%)", re.MULTILINE)
 _TOD_RE = re.compile(r"^\s*(\d{1,2}):(\d{2})(?::(\d{2}(?:\.\d*)?))?\s*$")
 _SNIFF_BYTES = 1 << 16
@@ -1126,18 +1132,40 @@ def _shown(roles, first):
     return tuple("geometry" if roles[r].startswith("__") else roles[r] for r in (first, second))
 
 
-def _refuse_infinite_readings(path, table, roles, line_of):
-    """Infinite values in numeric columns are refused: they are never readings.
+def _refuse_dummy_magnitudes(path, values, name, line_of):
+    """Values of :data:`DUMMY_MAGNITUDE` or more (finite) in a column are refused.
 
-    A channel holding ``inf`` would otherwise reach the grids and fits; a blank
-    cell is how a logger says "no reading", and is read as NaN.
+    They are dummies or overflows, never readings; a blank cell says "no reading".
+    """
+    with np.errstate(invalid="ignore"):
+        huge = np.abs(values) >= DUMMY_MAGNITUDE
+    huge &= np.isfinite(values)
+    if huge.any():
+        row = int(np.flatnonzero(huge)[0])
+        value, limit = (f"{v:g}".replace("e+", "e") for v in (float(values[row]), DUMMY_MAGNITUDE))
+        raise ValueRangeError(
+            f"the value {value} is beyond ±{limit}, which no reading reaches: a logger's "
+            f"dummy or an overflow ({int(huge.sum())} such cell(s))",
+            path=path,
+            row=line_of([row])[0],
+            column=name,
+            fix="blank that cell (a blank cell is read as no reading) or correct it",
+        )
+
+
+def _refuse_infinite_readings(path, table, roles, line_of):
+    """Infinite values and dummies in numeric columns are refused: they are never readings.
+
+    A channel holding ``inf`` or 1e300 would otherwise reach the grids and fits (and
+    overflow them); a blank cell is how a logger says "no reading", and is read as NaN.
     """
     used = set(roles.values())
     for name in table.columns:
         col = table[name]
         if name in used or not pd.api.types.is_float_dtype(col):
             continue
-        inf = np.isinf(col.to_numpy(float, na_value=np.nan))
+        values = col.to_numpy(float, na_value=np.nan)
+        inf = np.isinf(values)
         if inf.any():
             row = int(np.flatnonzero(inf)[0])
             raise ValueRangeError(
@@ -1148,6 +1176,83 @@ def _refuse_infinite_readings(path, table, roles, line_of):
                 column=name,
                 fix="correct or blank that cell (a blank cell is read as no reading)",
             )
+        _refuse_dummy_magnitudes(path, values, name, line_of)
+
+
+#: The ``fix_problem`` of a row at the vendor's no-fix marker (0, 0), as NMEA logs say it.
+_ORIGIN_PROBLEM = "position (0, 0)"
+#: A projected row at exactly (0, 0) is a real position of a local grid only where the
+#: track reaches it: the nearest fix before or after it lies within this many typical
+#: steps (median distance between consecutive fixes) per row of the origin.
+ORIGIN_REACH_STEPS = 10.0
+
+
+def _origin_markers(easting, northing):
+    """Rows at exactly (0, 0) that are the vendor's no-fix marker, not a local grid's origin.
+
+    A run of (0, 0) rows is a real position when the fix just before or just after the
+    run lies within :data:`ORIGIN_REACH_STEPS` typical steps per row of the origin (a
+    cart on a local grid driving through, or standing at, its origin); otherwise the
+    track jumps there and back, and the rows are markers. With fewer than two other
+    fixes there is no step to compare with, and (0, 0) is kept.
+
+    Examples
+    --------
+    >>> e = np.array([0.0, 0.1, 0.2, 0.0, 0.4, 9.0, 9.1, 0.0, 9.3])
+    >>> _origin_markers(e, np.zeros(9)).nonzero()[0].tolist()
+    [7]
+    """
+    east, north = np.asarray(easting, float), np.asarray(northing, float)
+    at_origin = (east == 0.0) & (north == 0.0)
+    if not at_origin.any():
+        return at_origin
+    with np.errstate(invalid="ignore"):
+        other = ~at_origin & (np.abs(east) <= MAX_PROJECTED_M) & (np.abs(north) <= MAX_PROJECTED_M)
+    fixes = np.flatnonzero(other)
+    if fixes.size < 2:  # no step of the track to compare with
+        return np.zeros(east.size, bool)
+    steps = np.hypot(np.diff(east[fixes]), np.diff(north[fixes])) / np.diff(fixes)
+    steps = steps[steps > 0]
+    reach = ORIGIN_REACH_STEPS * (float(np.median(steps)) if steps.size else 0.0)
+    rows = np.flatnonzero(at_origin)
+    first = np.r_[True, np.diff(rows) > 1]  # rows that start a run of (0, 0) rows
+    run = np.cumsum(first) - 1
+    starts, ends = rows[first], rows[np.r_[first[1:], True]]
+    after = np.searchsorted(fixes, starts)  # the first fix after each run
+    distance = np.hypot(east, north)
+    genuine = np.zeros(starts.size, bool)
+    has_before, has_after = after > 0, after < fixes.size
+    before_row = fixes[np.maximum(after - 1, 0)]
+    after_row = fixes[np.minimum(after, fixes.size - 1)]
+    genuine |= has_before & (distance[before_row] <= reach * (starts - before_row))
+    genuine |= has_after & (distance[after_row] <= reach * (after_row - ends))
+    markers = np.zeros(east.size, bool)
+    markers[rows] = ~genuine[run]
+    return markers
+
+
+def _flag_fix_problems(table, problems):
+    """Say in ``fix_problem`` why rows have no fix (the input's own column, if it has one).
+
+    ``problems`` maps a reason to a boolean mask of rows; the first reason of a row wins,
+    and a reason the input already gives is kept. Returns the mask of all flagged rows;
+    the table gains the column only when some row is flagged.
+    """
+    flagged = np.zeros(len(table), bool)
+    for mask in problems.values():
+        flagged |= mask
+    if not flagged.any():
+        return flagged
+    name = next((c for c in table.columns if str(c).lower() == "fix_problem"), "fix_problem")
+    if name in table.columns:
+        reasons = table[name].to_numpy(dtype=object, copy=True)
+        reasons[pd.isna(reasons)] = ""
+    else:
+        reasons = np.full(len(table), "", dtype=object)
+    for reason, mask in problems.items():
+        reasons[mask & (reasons == "")] = reason
+    table[name] = reasons
+    return flagged
 
 
 def _build_survey(path, table, crs, columns, line_of, *, fmt, parse, layer_crs=None):
@@ -1183,6 +1288,8 @@ def _build_survey(path, table, crs, columns, line_of, *, fmt, parse, layer_crs=N
                     column=roles[role],
                     fix="correct or blank that cell (a blank cell is read as no value)",
                 )
+            if role in ("time", *ATTITUDE_ROLES):  # coordinates and elevation: no fix instead
+                _refuse_dummy_magnitudes(path, fixes[role], roles[role], line_of)
     _refuse_infinite_readings(path, table, roles, line_of)
     for role, limit in (("latitude", 90.0), ("longitude", 180.0)):
         if role in fixes:
@@ -1201,14 +1308,29 @@ def _build_survey(path, table, crs, columns, line_of, *, fmt, parse, layer_crs=N
     if "easting" in roles:
         east, north = fixes.pop("easting"), fixes.pop("northing")
         target = crs or layer_crs or pyproj.CRS.from_wkt(LOCAL_CRS_WKT)
+        problems = {_ORIGIN_PROBLEM: _origin_markers(east, north)}
         if crs is not None:  # the user's word: check the coordinates can be in it
+            kept = ~problems[_ORIGIN_PROBLEM]
             check_projected_fit(
-                east, north, crs, path=path, line_of=line_of, columns=_shown(roles, "easting")
+                np.where(kept, east, np.nan),
+                np.where(kept, north, np.nan),
+                crs,
+                path=path,
+                line_of=line_of,
+                columns=_shown(roles, "easting"),
             )
+            outside = utm_outside(east, north, crs)
+            if outside is not None:  # most fixes are in the zone: the few others are no fixes
+                with np.errstate(invalid="ignore"):  # beyond 1e8 m: a dummy, the Survey's rule
+                    kept &= (np.abs(east) <= MAX_PROJECTED_M) & (np.abs(north) <= MAX_PROJECTED_M)
+                problems[f"outside UTM zone {crs.utm_zone}"] = (outside[0] | outside[1]) & kept
         has_fix = np.isfinite(east) & np.isfinite(north)
+        has_fix &= ~_flag_fix_problems(table, problems)
     else:
         lat, lon = fixes["latitude"], fixes["longitude"]
-        valid = np.isfinite(lat) & np.isfinite(lon) & ~((lat == 0.0) & (lon == 0.0))
+        at_origin = (lat == 0.0) & (lon == 0.0)
+        _flag_fix_problems(table, {_ORIGIN_PROBLEM: at_origin})
+        valid = np.isfinite(lat) & np.isfinite(lon) & ~at_origin
         lat = np.where(valid, lat, np.nan)
         lon = np.where(valid, lon, np.nan)
         fixes["latitude"], fixes["longitude"] = lat, lon

@@ -30,6 +30,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from ._validation import check_report_options
 from .errors import OutputError, SurveyError
 
 __all__ = [
@@ -355,23 +356,13 @@ def _check(survey_path, params, notebook):
                 f"got {type(value).__name__}",
                 fix=f"pass {name} as a plain value",
             )
-    for name in ("emi_height", "mag_height", "antenna_height", "spacing"):
-        value = params.get(name)
-        if value is not None and (
-            isinstance(value, (bool, str)) or not (float(value) >= 0.0 and float(value) < 1e6)
-        ):
-            raise SurveyError(
-                f"report parameter {name!r} must be a length in metres >= 0, got {value!r}",
-                fix=f"pass e.g. {name}=0.4",
-            )
-    if params.get("spacing") is not None and float(params["spacing"]) <= 0:
-        raise SurveyError("report parameter 'spacing' must be > 0 (m)", fix="pass e.g. spacing=0.1")
-    from .correction import METHODS
+    # lengths, angles and the method: the command's own checks (processing._validation)
+    check_report_options(None, **_named_options(params))
 
-    if params.get("method") is not None and params["method"] not in METHODS:
-        raise SurveyError(
-            f"unknown correction method {params['method']!r}", fix=f"choose one of {METHODS}"
-        )
+
+def _named_options(params):
+    """The options given, without channels left to AUTO (the notebook's to guess)."""
+    return {k: v for k, v in params.items() if not (k.endswith("_channel") and v == AUTO)}
 
 
 def run_report(survey_path, out_dir, *, kernel_name="python3", notebook=None, **params):
@@ -427,7 +418,6 @@ def run_report(survey_path, out_dir, *, kernel_name="python3", notebook=None, **
             f"the report needs papermill and nbconvert ({err.name} is not installed)",
             fix="pip install 'cartgps[widgets]'",
         ) from err
-    from ._validation import check_report_options
     from .readers import read_survey
 
     survey_path = Path(survey_path).resolve()
@@ -438,9 +428,8 @@ def run_report(survey_path, out_dir, *, kernel_name="python3", notebook=None, **
             raise OutputError("the output folder is a file", path=out_dir, fix="give a folder")
         # a survey that cannot be read fails here, before a kernel starts or a file is made
         survey = read_survey(survey_path, crs=params.get("crs", _default(notebook, "crs")))
-        # a channel left to AUTO is the notebook's to guess: only named ones are checked
-        named = {k: v for k, v in params.items() if not (k.endswith("_channel") and v == AUTO)}
-        check_report_options(survey, **named)
+        # with the survey: the channels named exist, and the spacing fits it
+        check_report_options(survey, **_named_options(params))
         out_dir.mkdir(parents=True, exist_ok=True)
         executed = out_dir / "survey_report.ipynb"
         parameters = {"survey_path": str(survey_path), "out_dir": str(out_dir), **params}
