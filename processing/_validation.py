@@ -396,7 +396,7 @@ def _check_channels(survey, emi_channel, mag_channel):
                 column=channel,
                 fix=f"choose one of: {choices}",
             )
-        values = np.asarray(_numeric(survey.table[channel]), float)
+        values = survey.readings(channel)
         if np.isfinite(values).sum() < 10:
             raise ColumnError(
                 f"channel '{channel}' has fewer than 10 numeric readings",
@@ -404,12 +404,6 @@ def _check_channels(survey, emi_channel, mag_channel):
                 column=channel,
                 fix=f"check the channel name; the numeric channels are: {choices}",
             )
-
-
-def _numeric(column):
-    import pandas as pd
-
-    return pd.to_numeric(column, errors="coerce").to_numpy(float)
 
 
 def check_process_options(

@@ -173,7 +173,7 @@ def _raw_coordinate(survey, role):
     """Easting or northing as the input gave it: a flagged dummy (1e300) stays, not NaN."""
     name = survey.roles.get(role)
     if getattr(survey, "format", None) != "vector" and name in survey.table:
-        return pd.to_numeric(survey.table[name], errors="coerce").to_numpy(float)
+        return survey.readings(name)
     return survey.easting if role == "easting" else survey.northing
 
 

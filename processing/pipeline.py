@@ -116,11 +116,6 @@ class ProcessResult:
     parameters: dict = field(default_factory=dict)
 
 
-def _channel_values(survey, channel):
-    """A channel's readings as floats (checked by :func:`check_process_options`)."""
-    return pd.to_numeric(survey.table[channel], errors="coerce").to_numpy(float)
-
-
 def _groups(easting, northing, radius):
     """Label picks whose fit windows overlap (closer than 2 radius) with one group id."""
     n = len(easting)
@@ -625,7 +620,7 @@ def process_survey(
     ]
     grids, picks, fit_rows = {}, [], []
     for k, (kind, channel, height) in enumerate(channels):
-        values = _channel_values(survey, channel)
+        values = survey.readings(channel)
         ok = np.isfinite(east) & np.isfinite(north) & np.isfinite(values)
         clean = np.full(values.shape, np.nan)
         # survey-wide first; per line only from the fits' residual (see _fit_channel)

@@ -106,23 +106,8 @@ class ReportPlan:
 
     def process_arguments(self):
         """Keyword arguments of :func:`processing.pipeline.process_survey` for this plan."""
-        names = (
-            "method",
-            "emi_channel",
-            "emi_height",
-            "mag_channel",
-            "mag_height",
-            "field_inclination",
-            "field_declination",
-            "spacing",
-            "antenna_height",
-        )
-        return {name: getattr(self, name) for name in names}
-
-
-def _readings(survey, channel):
-    """A channel's readings as floats (NaN where not numeric)."""
-    return pd.to_numeric(survey.table[channel], errors="coerce").to_numpy(float)
+        # every report parameter but the CRS, which the survey already carries
+        return {name: getattr(self, name) for name in REPORT_PARAMETERS if name != "crs"}
 
 
 def plan_report(
@@ -188,7 +173,7 @@ def plan_report(
         guess = found.emi if label == "EMI" else found.mag
         if guess is None:
             return None
-        values = _readings(survey, guess)
+        values = survey.readings(guess)
         if np.isfinite(values).sum() < MIN_READINGS:
             notes.append(
                 f"The {label} channel `{guess}` (guessed from its name) has fewer than "
@@ -282,7 +267,7 @@ def process(survey, plan, *, progress=None):
     east, north = result.correction.easting, result.correction.northing
     grids = dict(result.grids)
     for channel in plan.grid_only:
-        values = _readings(survey, channel)
+        values = survey.readings(channel)
         ok = np.isfinite(east) & np.isfinite(north) & np.isfinite(values)
         grids[channel] = grid(
             east[ok],

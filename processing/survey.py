@@ -213,6 +213,34 @@ class Survey:
             return None
         return self.fixes[role].to_numpy()
 
+    def readings(self, column):
+        """An input column's values as floats, NaN where a cell holds no number.
+
+        Parameters
+        ----------
+        column : str
+            A column of :attr:`table`, usually one of :attr:`channels`.
+
+        Returns
+        -------
+        numpy.ndarray
+            One value per input row, in the column's unit.
+
+        Raises
+        ------
+        ColumnError
+            The survey has no such column.
+        """
+        if column not in self.table.columns:
+            choices = ", ".join(map(str, self.channels)) or "(no numeric channel)"
+            raise ColumnError(
+                f"the survey has no channel '{column}'",
+                path=self.source,
+                column=column,
+                fix=f"choose one of: {choices}",
+            )
+        return pd.to_numeric(self.table[column], errors="coerce").to_numpy(float)
+
     @property
     def channels(self):
         """Numeric input columns that fill no canonical role (sensor readings)."""

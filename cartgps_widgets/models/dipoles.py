@@ -9,7 +9,6 @@ from processing.channels import guess_channels
 from processing.errors import SurveyError
 
 from .base import PanelModel
-from .gridding import channel_values
 
 __all__ = ["DipolesModel", "ALL"]
 
@@ -139,7 +138,7 @@ class DipolesModel(PanelModel):
             picks = []
             for kind, channel, _ in self._channels():
                 grid = self.shared.require_grid(channel)
-                noise = noise_level(channel_values(survey, channel))
+                noise = noise_level(survey.readings(channel))
                 found = pick(grid, kind=kind, noise=noise, n_sigma=PICK_N_SIGMA)
                 found = found[["anomaly_id", "easting", "northing", "value"]].copy()
                 found.insert(0, "channel", channel)
@@ -159,7 +158,7 @@ class DipolesModel(PanelModel):
         height = self.emi_height if kind == "emi" else self.mag_height
         radius = FIT_RADIUS * (1.25 if kind == "mag" else 1.0)
         east, north = correction.easting, correction.northing
-        values = channel_values(survey, channel)
+        values = survey.readings(channel)
         ok = np.isfinite(east) & np.isfinite(north) & np.isfinite(values)
         clean = np.full(values.shape, np.nan)
         line = survey.get("line")

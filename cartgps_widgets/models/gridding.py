@@ -9,29 +9,7 @@ from processing.errors import SurveyError
 
 from .base import PanelModel
 
-__all__ = ["GriddingModel", "channel_values"]
-
-
-def channel_values(survey, channel):
-    """The readings of a channel as floats (NaN where not numeric).
-
-    Raises
-    ------
-    processing.errors.ColumnError
-        The survey has no such column.
-    """
-    import pandas as pd
-
-    from processing.errors import ColumnError
-
-    if channel not in survey.table.columns:
-        raise ColumnError(
-            f"the survey has no channel '{channel}'",
-            path=survey.source,
-            column=channel,
-            fix=f"choose one of: {', '.join(map(str, survey.channels)) or '(no numeric channel)'}",
-        )
-    return pd.to_numeric(survey.table[channel], errors="coerce").to_numpy(float)
+__all__ = ["GriddingModel"]
 
 
 class GriddingModel(PanelModel):
@@ -105,7 +83,7 @@ class GriddingModel(PanelModel):
 
         survey = self.shared.require_survey()
         correction = self.shared.require_correction()
-        values = channel_values(survey, channel)
+        values = survey.readings(channel)
         east, north = correction.easting, correction.northing
         ok = np.isfinite(east) & np.isfinite(north) & np.isfinite(values)
         line = survey.get("line")
