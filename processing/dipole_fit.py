@@ -273,6 +273,11 @@ class _Problem:
         self.amplitudes = np.array(amplitudes, dtype=int)
         self.geometry = np.array([i for i in self.free if i not in amplitudes], dtype=int)
         self.depths = (self.geometry % self.size) == 2
+        # Whole metres near the data's centre: the optimisers work on offsets from it.
+        centre = [float(np.round(0.5 * (np.min(c) + np.max(c)))) for c in flat[:2]]
+        self.origin = np.zeros(total)
+        self.origin[0 :: self.size] = centre[0]  # target_easting of every dipole
+        self.origin[1 :: self.size] = centre[1]  # target_northing
         self._key = None
         self._projected_key = None
 
@@ -645,6 +650,24 @@ def _covariance(jac, cost, n, noise_known):
     return covariance
 
 
+def _least_squares_from(origin, fun, x0, jac, bounds=None, **options):
+    """:func:`scipy.optimize.least_squares` over the offsets ``x - origin``.
+
+    Its step tolerance is relative to the size of x (MINPACK's ``delta <= xtol ·
+    |D x|``): on target positions at UTM coordinates (4e6 m) ``xtol=1e-6`` stops
+    Levenberg-Marquardt after its first step, metres from the minimum. Offsets from
+    a local origin make every tolerance mean what it means near (0, 0).
+    """
+    if bounds is not None:
+        options["bounds"] = (bounds[0] - origin, bounds[1] - origin)
+    result = least_squares(
+        lambda d: fun(d + origin), np.asarray(x0) - origin, jac=lambda d: jac(d + origin),
+        **options,
+    )  # fmt: skip
+    result.x = result.x + origin
+    return result
+
+
 def _multistart(problem, starts, lower, upper):
     """Fit from every start by variable projection; polish the best on the full problem.
 
@@ -664,10 +687,11 @@ def _multistart(problem, starts, lower, upper):
         nonlocal best, best_cost, count
         count += 1
         u0 = problem.to_projected(np.clip(start, lower, upper))
-        result = least_squares(
+        result = _least_squares_from(
+            problem.origin[problem.geometry],
             problem.projected_residual,
             u0,
-            jac=problem.projected_jacobian,
+            problem.projected_jacobian,
             method="lm",
             x_scale="jac",
             ftol=1e-6,
@@ -701,10 +725,11 @@ def _polish(problem, x, lower, upper, tolerance, max_nfev):
     # strictly inside: trf starts from an interior point
     span = np.where(np.isfinite(upper - lower), upper - lower, 1.0)
     x0 = np.clip(x, lower + 1e-9 * span, upper - 1e-9 * span)
-    return least_squares(
+    return _least_squares_from(
+        problem.origin[problem.free],
         problem.residual,
         x0,
-        jac=problem.jacobian,
+        problem.jacobian,
         bounds=(lower, upper),
         method="trf",
         x_scale="jac",
@@ -1674,10 +1699,11 @@ def refine_joint(
         found = _joint_start(problem, start, lower, upper)
         result, n_run = _multistart(problem, [start, found], lower, upper)
         return _summarise(problem, result, n_run, noise is not None, field_angles)[0]
-    stage = least_squares(
+    stage = _least_squares_from(
+        problem.origin[problem.geometry],
         problem.projected_residual,
         problem.to_projected(start),
-        jac=problem.projected_jacobian,
+        problem.projected_jacobian,
         method="lm",
         x_scale="jac",
         ftol=1e-8,

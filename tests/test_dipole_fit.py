@@ -399,11 +399,27 @@ def test_option_constants():
     assert set(dipole_fit.__all__) >= {"fit_emi", "fit_mag", "fit_multi", "remove_background"}
 
 
-def test_fit_seeded_keeps_no_cancelling_magnetic_pair(monkeypatch):
+def test_cancelling_flags_a_dipole_predicting_far_more_than_the_data():
+    # The residual of a target fitted 4 cm off is a gradient: a dipole that explains
+    # the target itself predicts 17 times that residual's largest value.
+    e, n = np.meshgrid(np.linspace(-0.5, 0.5, 21), np.linspace(-0.5, 0.5, 11))
+    e, n, up = e.ravel(), n.ravel(), np.full(e.size, MAG_HEIGHT)
+    target = dict(target_northing=0.0, depth=0.5, moment=np.array([0.3, -0.2, 0.5]), **FIELD)
+    here = mag_anomaly(e, n, up, target_easting=0.0, **target)
+    residual = here - mag_anomaly(e, n, up, target_easting=0.04, **target)
+    fit = fit_mag(e, n, up, here, **FIELD)
+    assert np.abs(here).max() > 3 * np.abs(residual).max()
+    assert cancelling([fit], e, n, up, residual)
+    assert not cancelling([fit], e, n, up, here)
+
+
+def test_fit_seeded_keeps_no_cancelling_magnetic_pair():
     # One pick's magnetic window of benchmarks/bench_targets.py's survey 22 (σ² 1e-5, the
     # data minus the other groups' model), saved from process_survey: there the extra
     # dipole and the seeded one fitted the residual with two large opposite moments,
     # each predicting 15 times the largest datum, and a 25 A·m² target was reported.
+    # (That pair came from fits stopped early at UTM coordinates, which optimising
+    # offsets from a local origin ended; the rule itself is checked above.)
     saved = np.load(Path(__file__).parent / "data" / "cancelling_mag_group.npz")
     sensors = (saved["easting"], saved["northing"], saved["upward"])
     data = saved["data"]
@@ -414,16 +430,8 @@ def test_fit_seeded_keeps_no_cancelling_magnetic_pair(monkeypatch):
         field_declination=2.0,
         bounds={"depth": (0.05, 3.0)},
     )
-
-    def worst(result):
-        return max(np.abs(d.predict(*sensors)).max() for d in result.dipoles) / np.abs(data).max()
-
-    with monkeypatch.context() as patch:
-        patch.setattr(dipole_fit, "CANCELLING_RATIO", np.inf)  # the rule off
-        unruled = fit_seeded("mag", *sensors, data, saved["seeds"], **options)
-    assert worst(unruled) > 10
     result = fit_seeded("mag", *sensors, data, saved["seeds"], **options)
-    assert worst(result) < 1.5
-    assert result.table[-1]["cancelling"] and not result.table[0]["cancelling"]
-    assert cancelling(unruled.dipoles, *sensors, data)
+    worst = max(np.abs(d.predict(*sensors)).max() for d in result.dipoles) / np.abs(data).max()
+    assert worst < 1.5
+    assert not any(row["cancelling"] for row in result.table)
     assert not cancelling(result.dipoles, *sensors, data)

@@ -116,14 +116,27 @@ def test_fits_reach_the_global_minimum_on_inclined_targets():
     # fits, with misfits many times the noise).
     e, n = utm_window()
     rng = np.random.default_rng(0)
+    elsewhere = 0
     for truth in random_emi_targets(10, seed=11, offset=0.35, shallowest=0.4):
         truth["target_easting"] += 501100.0
         truth["target_northing"] += 4400500.0
-        data = emi_response(e, n, 0.4, **truth) + rng.normal(0.0, 0.2, e.size)
+        clean = emi_response(e, n, 0.4, **truth)
+        data = clean + rng.normal(0.0, 0.2, e.size)
         fit = fit_emi(e, n, 0.4, data, bounds={"depth": (0.05, 3.0)})
-        assert fit.misfit < 0.25  # the noise, 0.2 mV
-        for name in ("target_easting", "target_northing", "depth"):
-            assert fit.parameters[name] == pytest.approx(truth[name], abs=0.05), name
+        # No false minimum: the fit explains the data at least as well as the truth does.
+        at_truth = np.sqrt(np.mean((data - clean) ** 2))
+        assert fit.misfit <= at_truth * (1 + 1e-6)
+        close = all(
+            fit.parameters[name] == pytest.approx(truth[name], abs=0.05)
+            for name in ("target_easting", "target_northing", "depth")
+        )
+        # A fit away from the truth must fit strictly better: then the data, not the
+        # search, chose it (one of these, a weak 0.94 m deep target on a 1 m window, lies
+        # 0.4 m shallower with a lower misfit, as it does placed near (0, 0)).
+        if not close:
+            assert fit.misfit < at_truth * 0.99
+            elsewhere += 1
+    assert elsewhere <= 1
 
 
 def test_magnetic_fit_of_a_random_moment():

@@ -246,14 +246,6 @@ def positions(result, d_east=0.0, d_north=0.0):
     )
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="open: dipole_fit's first-stage Levenberg-Marquardt (xtol=1e-6, relative to |x|) "
-    "stops every start after one step at UTM positions; optimising offsets from a local "
-    "origin fixes this test but changes test_dipole_search::"
-    "test_fits_reach_the_global_minimum_on_inclined_targets, tuned under the trap (its "
-    "6th target then finds a lower-misfit minimum 0.4 m deeper, as it does near (0, 0))",
-)
 def test_multi_dipole_fit_at_utm_coordinates_equals_the_fit_near_the_origin():
     """Relative step tolerances on UTM-sized positions stop every start after one step.
 
