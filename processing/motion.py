@@ -14,6 +14,7 @@ T x S table is held in memory.
 
 from __future__ import annotations
 
+import inspect
 import math
 
 import numpy as np
@@ -454,10 +455,43 @@ class CartMotionHMM:
         >>> CartMotionHMM(step=0.1).get_params()["step"]
         0.1
         """
-        import inspect
+        return {name: getattr(self, name) for name in self._param_names()}
 
-        names = inspect.signature(type(self).__init__).parameters
-        return {name: getattr(self, name) for name in names if name != "self"}
+    def set_params(self, **params):
+        """Set constructor parameters, as scikit-learn's ``set_params`` (``clone`` relies on it).
+
+        Values are checked by :meth:`fit`, as in scikit-learn. No parameter is set
+        if any name is unknown.
+
+        Parameters
+        ----------
+        **params
+            Parameter name to new value; the names are those of :meth:`get_params`.
+
+        Returns
+        -------
+        CartMotionHMM
+            This estimator.
+
+        Examples
+        --------
+        >>> CartMotionHMM().set_params(step=0.1, p_stay=0.95).get_params()["step"]
+        0.1
+        """
+        names = self._param_names()
+        unknown = sorted(set(params) - set(names))
+        if unknown:
+            raise SurveyError(
+                f"{type(self).__name__} has no parameter {', '.join(map(repr, unknown))}",
+                fix=f"use one of {', '.join(names)}",
+            )
+        for name, value in params.items():
+            setattr(self, name, value)
+        return self
+
+    @classmethod
+    def _param_names(cls):
+        return [name for name in inspect.signature(cls.__init__).parameters if name != "self"]
 
     def _checked_params(self):
         p = {

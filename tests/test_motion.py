@@ -292,3 +292,33 @@ def test_tilt_aware_decoding_stops_mistaking_tilt_for_detours():
     # real detours are still found
     found = np.char.startswith(aware.states_[detour].astype(str), "detour").mean()
     assert found > 0.8
+
+
+def test_clone_and_set_params_follow_scikit_learn():
+    """``sklearn.base.clone`` (grid searches, pipelines) needs ``get_params`` and ``set_params``."""
+    from sklearn.base import clone
+    from sklearn.utils.estimator_checks import check_get_params_invariance, check_set_params
+
+    sim = realistic_survey(sigma2=1e-5, seed=2)
+    east, north = sim.data["easting"].to_numpy(), sim.data["northing"].to_numpy()
+    fitted = CartMotionHMM(detour_states=7, p_stay=0.97, posterior=False).fit(east, north)
+    copy = clone(fitted)
+    assert copy is not fitted and copy.get_params() == fitted.get_params()
+    with pytest.raises(AttributeError, match="call fit"):
+        _ = copy.states_
+    np.testing.assert_array_equal(copy.fit(east, north).states_, fitted.states_)
+
+    hmm = CartMotionHMM()
+    assert hmm.set_params(step=0.1, turn_states=12) is hmm
+    assert hmm.get_params() == CartMotionHMM(step=0.1, turn_states=12).get_params()
+    assert clone(hmm).get_params()["turn_states"] == 12
+    check_get_params_invariance("CartMotionHMM", hmm)
+    check_set_params("CartMotionHMM", hmm)
+
+    # an unknown name is refused, naming it and the valid ones, and nothing is set
+    with pytest.raises(ValueError, match=r"no parameter 'stepp'.*use one of step, pass_spacing"):
+        hmm.set_params(p_stay=0.5, stepp=0.2)
+    assert hmm.p_stay == 0.98
+    # values are checked when fitting, as in scikit-learn
+    with pytest.raises(SurveyError, match="p_stay must be a probability"):
+        hmm.set_params(p_stay=1.5).fit(east, north)
