@@ -99,6 +99,8 @@ DUMMY_MAGNITUDE = 1e30
 _COMMENT_RE = re.compile(r"^[ \t]*(?:#|//|%)", re.MULTILINE)
 _TOD_RE = re.compile(r"^\s*(\d{1,2}):(\d{2})(?::(\d{2}(?:\.\d*)?))?\s*$")
 _SNIFF_BYTES = 1 << 16
+_COMMA_NUMBER_RE = re.compile(r"\s*[-+]?\d+,\d+\s*")
+_POINT_NUMBER_RE = re.compile(r"\s*[-+]?\d*\.\d+(?:[eE][-+]?\d+)?\s*")
 
 
 # --------------------------------------------------------------------------- entry point
@@ -402,14 +404,20 @@ def _split_header(line, sep):
 
 
 def _choose_separator(sample_lines):
-    best = None
-    for sep in ("\t", ";", ","):
-        counts = [ln.count(sep) for ln in sample_lines]
-        if counts and counts[0] > 0 and len(set(counts)) == 1:
-            if best is None or counts[0] > best[1]:
-                best = (sep, counts[0])
-    if best is not None:
-        return best[0]
+    # The header and every sampled row split alike; failing that, three rows in four: a
+    # row cut short or run long is that row's problem (read with blanks, or reported with
+    # its line by the parser), not a reason to read the whole file as one column.
+    for share in (1.0, 0.75):
+        best = None
+        for sep in ("\t", ";", ","):
+            counts = [ln.count(sep) for ln in sample_lines]
+            if not counts or counts[0] == 0:
+                continue
+            if sum(c == counts[0] for c in counts) >= share * len(counts):
+                if best is None or counts[0] > best[1]:
+                    best = (sep, counts[0])
+        if best is not None:
+            return best[0]
     # header and data disagree (e.g. decimal commas): prefer tab, then semicolon
     for sep in ("\t", ";", ","):
         counts = [ln.count(sep) for ln in sample_lines]
@@ -507,8 +515,12 @@ def _read_delimited(path, text, crs, columns):
     _check_header(path, names, split.line(header_index))
     decimal = "."
     if sep == ";" and len(content) > 1:
-        data_line = lines[content[1]]
-        if re.search(r"(^|;)\s*-?\d+,\d+\s*(;|$)", data_line) and "." not in data_line:
+        # Decimal commas: some field is a number written with one, none with a point (a
+        # time stamp's "14:02:00.000" is not a number and does not count).
+        fields = lines[content[1]].split(";")
+        if any(_COMMA_NUMBER_RE.fullmatch(f) for f in fields) and not any(
+            _POINT_NUMBER_RE.fullmatch(f) for f in fields
+        ):
             decimal = ","
     if len(content) == 1:
         raise FormatError(
@@ -549,7 +561,8 @@ def _read_delimited(path, text, crs, columns):
         table = _keep_leading_zeros(table, data, read_as_text)
     except (pd.errors.ParserError, ValueError) as exc:
         raise FormatError(
-            f"the rows do not split into the header's {len(names)} columns ({exc})",
+            f"the rows do not split into the header's {len(names)} columns "
+            f"({' '.join(str(exc).split())})",
             path=path,
             fix="check the separator and quoting of that line",
         ) from None

@@ -219,3 +219,49 @@ def test_binary_files_are_still_refused_and_logger_dumps_still_read(tmp_path):
     with pytest.raises(FormatError, match=r"binary"):
         read_survey(png)
     assert read_survey(R31).format == "geonics-r31"
+
+
+# --------------------------------------------------------------------------- rows of other widths
+
+
+def example_rows(n=40):
+    return pd.read_csv(EXAMPLE, nrows=n)
+
+
+def test_a_row_cut_short_is_read_with_blanks_not_as_one_column(tmp_path):
+    # One row of 40 holds only its first three fields (a logger cut off mid-line): the
+    # separator is still the comma, the row keeps its position, its missing cells are blank.
+    lines = EXAMPLE.read_text().splitlines()[:41]
+    lines[12] = ",".join(lines[12].split(",")[:3])
+    path = tmp_path / "short.csv"
+    path.write_text("\n".join(lines) + "\n")
+    survey = read_survey(path)
+    assert len(survey) == 40 and survey.roles["easting"] == "easting"
+    expected = example_rows()
+    row = survey.table.iloc[11]
+    assert row["easting"] == expected["easting"][11]
+    assert np.isnan(row["EM61"]) and np.isnan(row["roll"])
+    np.testing.assert_array_equal(
+        survey.table["EM61"].drop(index=11), expected["EM61"].drop(index=11)
+    )
+
+
+def test_semicolons_and_decimal_commas_beside_a_time_stamp(tmp_path):
+    # A European export: ';' between fields, ',' in numbers, and an ISO time whose
+    # fraction of a second has a point, which is not a number written with a point.
+    expected = example_rows()
+    path = tmp_path / "semicolon.csv"
+    expected.to_csv(path, sep=";", decimal=",", index=False)
+    survey = read_survey(path)
+    np.testing.assert_array_equal(survey.easting, expected["easting"].to_numpy())
+    np.testing.assert_array_equal(survey.table["EM61"], expected["EM61"])
+
+
+def test_a_row_run_long_is_one_message_on_one_line(tmp_path):
+    lines = EXAMPLE.read_text().splitlines()[:41]
+    lines[10] += ",1,2,3"
+    path = tmp_path / "long.csv"
+    path.write_text("\n".join(lines) + "\n")
+    with pytest.raises(FormatError, match=r"line 11, saw 13") as caught:
+        read_survey(path)
+    assert "\n" not in str(caught.value)
