@@ -10,14 +10,10 @@ Two sensor models from the report (section 2.4):
 - **Magnetometer**: the total-field anomaly (nT) of a point dipole with moment
   (east, north, up) in A·m², projected on the direction of the Earth's field.
 
-Conventions (see ``DESIGN.md``): coordinates are easting, northing, upward in
-metres; a target sits at ``(target_easting, target_northing, -depth)``, so
-``depth`` is measured downward from ``upward = 0`` (the ground, if sensor
-heights are heights above ground). Angles are degrees in every public function
-and radians only inside the kernels. A target axis ``a = (sin θ cos φ,
-sin θ sin φ, cos θ)`` has its inclination θ measured from the upward vertical
-and its azimuth φ counter-clockwise from east. SI inside the kernels
-(μ0/4π = 1e-7 T·m/A), one conversion to nT at the output.
+Conventions (axes, depth, angles, units): ``docs/conventions.md``. The target axis
+here is still the report's ``a = (sin θ cos φ, sin θ sin φ, cos θ)``, θ from the
+upward vertical and φ counter-clockwise from east; that page maps it to
+``axis_inclination`` and ``axis_azimuth``.
 
 The public functions are thin validating wrappers around pure numba kernels;
 the kernels also run with ``NUMBA_DISABLE_JIT=1``.

@@ -8,8 +8,7 @@ and the covariance comes from the Jacobian at the optimum. Also: joint fits of
 several dipoles with BIC/AIC model selection (:func:`fit_multi`), fits on gridded
 data, and background removal before fitting.
 
-Conventions are those of :mod:`processing.dipole`: easting, northing, upward in
-metres, depth downward, angles in degrees in every public function.
+Conventions: ``docs/conventions.md`` (the target axis as in :mod:`processing.dipole`).
 """
 
 from __future__ import annotations

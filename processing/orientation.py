@@ -11,31 +11,14 @@ first use so that the two modules never import each other at load time.
 
 Frames and angles
 -----------------
-* **World frame**: local east-north-up (ENU); ``easting``, ``northing``, ``upward`` in
-  metres, in the survey's projected CRS.
-* **Body frame**: forward-right-down (FRD), fixed to the cart: x forward along the
-  direction the cart points, y to its right, z down through its floor. The mast runs
-  along body −z (body "up"): an antenna on a mast of height h sits at body offset
-  (0, 0, −h). An offset given as ``FWD,LEFT,UP`` (the command line's
-  ``--antenna-offset``) is the FRD vector (fwd, −left, −up); :func:`mast_offset`
-  builds it.
-* **Attitude** is the yaw-pitch-roll (Z-Y-X) Euler sequence of the report's Fig. 41,
-  in **degrees** in every public function:
+World ENU, body forward-right-down, attitude as heading-pitch-roll in degrees: see
+``docs/conventions.md``. An attitude is a ``Rotation`` from body to world, and
+composition follows scipy: ``(a * b).apply(v)`` is ``a.apply(b.apply(v))``.
 
-  - ``heading`` (yaw): clockwise from north seen from above (0 = north, 90 = east);
-  - ``pitch``: positive nose (front) up;
-  - ``roll``: positive right side down.
-
-  An attitude is the rotation that takes a vector from body FRD to world ENU:
-  ``world = attitude.apply(body)``. It is built as body FRD → north-east-down (NED)
-  with ``Rotation.from_euler("ZYX", [heading, pitch, roll], degrees=True)`` (intrinsic
-  rotations, the aerospace convention), followed by the fixed rotation NED → ENU,
-  (n, e, d) → (e, n, −d). Composition follows scipy: ``(a * b).apply(v)`` is
-  ``a.apply(b.apply(v))``.
-* Quaternions are only ever handled through ``Rotation`` (which stores them
-  scalar-last, ``[x, y, z, w]``). q and −q are the same rotation (the double cover):
-  interpolation goes through relative rotations and smoothing through sign-free outer
-  products, so the sign of an input quaternion never changes a result.
+Quaternions are only ever handled through ``Rotation`` (which stores them scalar-last,
+``[x, y, z, w]``). q and −q are the same rotation (the double cover): interpolation goes
+through relative rotations and smoothing through sign-free outer products, so the sign of
+an input quaternion never changes a result.
 
 The lever arm
 -------------

@@ -13,18 +13,9 @@ Two kinds of simulation live here.
   cart and mast model lives in :mod:`processing.terrain` (its names are re-exported
   here); this module holds the paths, the GPS errors and the assembled surveys.
 
-Frames and angles are those of :mod:`processing.terrain` (ENU world, ZYX attitude,
-FRD body).
-
-Survey layout frame (realistic survey)
---------------------------------------
-The layout is defined in a local frame (``along``, ``across``) in metres: pass 1 runs
-along ``across = 0`` from ``along = 0`` to ``pass_length``, pass p lies at
-``across = (p - 1) * pass_spacing`` (passes numbered from the first, "bottom to top"
-as in the report), and ``across`` points to the left of pass 1. The whole layout is
-then turned so that ``along`` points to ``azimuth`` (degrees clockwise from north) and
-moved so that its (0, 0) lands on ``origin``. With the defaults (azimuth 90°, origin
-(0, 0)) ``along`` is easting and ``across`` is northing, as in the report's Fig. 3.
+Conventions (frames, angles, units): ``docs/conventions.md``. The realistic survey's
+layout frame (``along``, ``across``, turned to the pass ``azimuth``) is described in
+:mod:`processing.terrain`.
 """
 
 from __future__ import annotations

@@ -18,6 +18,8 @@ A :class:`Survey` keeps two tables side by side, row for row:
 whose easting or northing is not finite, or beyond
 :data:`~processing.crs.MAX_PROJECTED_M` (a dummy such as 1e30), has no fix;
 an elevation beyond :data:`~processing.crs.MAX_ELEVATION_M` is no elevation (NaN).
+
+Conventions (axes, angles, time): ``docs/conventions.md``.
 """
 
 from __future__ import annotations

@@ -6,19 +6,8 @@ A terrain surface (a plane, a gentle undulation and Gaussian :class:`Bump` mound
 that this tilt produces (:func:`antenna_offset`). :mod:`processing.simulate`
 drives a cart over this model to make the report's realistic survey (Fig. 3).
 
-Frames and angles
------------------
-World frame: local east-north-up (ENU), ``easting``/``northing``/``upward`` in metres.
-Attitude follows the project's convention (and the aerospace one):
-
-* ``heading``: degrees clockwise from north (0 = north, 90 = east);
-* ``pitch``: degrees, positive nose (front) up;
-* ``roll``: degrees, positive right side down;
-* body frame forward-right-down (FRD); the antenna mast points along body −z (up).
-
-The rotation from body FRD to world north-east-down (NED) is
-``Rotation.from_euler("ZYX", [heading, pitch, roll], degrees=True)`` (intrinsic
-yaw-pitch-roll); a NED vector (n, e, d) is the ENU vector (e, n, −d).
+Frames and angles (world ENU, body forward-right-down, heading-pitch-roll in degrees)
+are the project's: ``docs/conventions.md``.
 
 Survey layout frame (realistic survey)
 --------------------------------------

@@ -5,9 +5,8 @@ The report's section 6.3, for carts without an IMU: unit tangents along the trac
 the up direction along it with the least total rotation
 (:func:`minimal_twist_frames`), and heading and pitch fitted over a baseline of
 about a wheelbase (:func:`pitch_from_track`, :func:`attitude_from_track`), roll
-being invisible to the track. Frames and angles are those of
-:mod:`processing.orientation`: attitudes are ``Rotation`` objects from body
-forward-right-down to world east-north-up, angles in degrees.
+being invisible to the track. Frames and angles: ``docs/conventions.md`` (attitudes
+as in :mod:`processing.orientation`).
 """
 
 from __future__ import annotations
