@@ -12,7 +12,7 @@ import numpy as np
 import pandas as pd
 
 from ._validation import check_grid_area, check_process_options
-from .gridding import Grid
+from .gridding import DEFAULT_MAX_DISTANCE, Grid
 from .targets import background_level
 
 __all__ = [
@@ -30,10 +30,16 @@ __all__ = [
     "POSITION_ERROR",
     "REFINE_KINDS",
     "WEIGHTED_KINDS",
+    "AnomalyFits",
     "ProcessResult",
     "SWEEPS",
     "data_errors",
+    "fit_anomalies",
+    "fit_radius_of",
     "fits_table",
+    "grid_channel",
+    "levelled_readings",
+    "pick_anomalies",
     "process_survey",
     "remove_level",
 ]
@@ -501,6 +507,297 @@ def _dedupe(fits, height, distance=DEDUPE_DISTANCE):
     return [fits[k] for k in sorted(kept)]
 
 
+def levelled_readings(survey, easting, northing, channel):
+    """A channel's readings with the survey-wide background level removed, and its noise.
+
+    The first step of every channel in :func:`process_survey` and in the gridding
+    and dipole panels. The level is the sigma-clipped one of :func:`remove_level`
+    over the whole survey; a level per line is only taken later, from the fits'
+    residual (see :func:`fit_anomalies`), since over dense anomalies a line's raw
+    readings hold too little background.
+
+    Parameters
+    ----------
+    survey : Survey
+        The survey.
+    easting, northing : ndarray
+        Corrected positions (m), one per row of the survey.
+    channel : str
+        Column of the readings (mV or nT).
+
+    Returns
+    -------
+    clean : ndarray
+        Readings minus the level (mV or nT), NaN where the reading or position is missing.
+    noise : float
+        Instrument noise standard deviation (mV or nT), from along-track second
+        differences of the usable readings (:func:`processing.targets.noise_level`).
+    """
+    from .targets import noise_level
+
+    values = survey.readings(channel)
+    ok = np.isfinite(easting) & np.isfinite(northing) & np.isfinite(values)
+    clean = np.full(values.shape, np.nan)
+    clean[ok] = remove_level(values[ok])
+    return clean, noise_level(values[ok])
+
+
+def grid_channel(
+    easting,
+    northing,
+    clean,
+    *,
+    spacing=DEFAULT_SPACING,
+    method="linear",
+    max_distance=DEFAULT_MAX_DISTANCE,
+    crs=None,
+    channel="values",
+):
+    """Grid a channel's levelled readings (:func:`levelled_readings`) as the pipeline does.
+
+    Parameters
+    ----------
+    easting, northing : ndarray
+        Corrected positions (m).
+    clean : ndarray
+        Levelled readings from :func:`levelled_readings`; NaN rows are left out.
+    spacing : float
+        Cell size (m).
+    method : str
+        Interpolation (:data:`processing.gridding.GRID_METHODS`).
+    max_distance : float or None
+        Mask cells farther than this (m) from every datum.
+    crs : pyproj.CRS, optional
+        Carried to the grid.
+    channel : str
+        Channel name, carried to the grid.
+
+    Returns
+    -------
+    Grid
+    """
+    from .gridding import grid
+
+    ok = np.isfinite(easting) & np.isfinite(northing) & np.isfinite(clean)
+    return grid(
+        easting[ok],
+        northing[ok],
+        clean[ok],
+        spacing=spacing,
+        method=method,
+        max_distance=max_distance,
+        crs=crs,
+        channel=channel,
+    )
+
+
+def fit_radius_of(kind, fit_radius=FIT_RADIUS):
+    """Window radius (m) of a channel kind: a quarter larger for magnetics (1/r³ is wider)."""
+    return fit_radius * (1.25 if kind == "mag" else 1.0)
+
+
+def pick_anomalies(kind, channel, grid, noise, *, n_sigma=PICK_N_SIGMA, fit_radius=FIT_RADIUS):
+    """Pick a channel's grid and group the picks whose fit windows overlap.
+
+    Parameters
+    ----------
+    kind : {"emi", "mag"}
+        Channel kind.
+    channel : str
+        Channel name (a column of the result).
+    grid : Grid
+        The channel's grid (:func:`grid_channel`).
+    noise : float
+        Instrument noise standard deviation (data units).
+    n_sigma : float
+        Picking threshold in noise standard deviations.
+    fit_radius : float
+        Fit window radius (m) before :func:`fit_radius_of`; picks closer than
+        :data:`GROUP_DISTANCE` windows are one group.
+
+    Returns
+    -------
+    pandas.DataFrame
+        ``kind``, ``channel``, then the columns of :func:`processing.targets.pick`
+        and ``group_id``.
+    """
+    from .targets import pick
+
+    found = pick(grid, kind=kind, noise=noise, n_sigma=n_sigma, **_pick_options(kind))
+    found["group_id"] = _link(found, GROUP_DISTANCE * fit_radius_of(kind, fit_radius))
+    found.insert(0, "channel", channel)
+    found.insert(0, "kind", kind)
+    return found
+
+
+@dataclass(eq=False)
+class AnomalyFits:
+    """What :func:`fit_anomalies` made of one channel.
+
+    Attributes
+    ----------
+    picks : pandas.DataFrame
+        Every pick (:func:`pick_anomalies`), those of the residual rounds included.
+    rows : list of tuple
+        ``(meta, DipoleFit, n_dipoles)`` per kept dipole, for :func:`fits_table`.
+    level : ndarray
+        Level (data units, per datum) removed on top of the levelled readings.
+    radius : float
+        The fit window radius (m).
+    """
+
+    picks: pd.DataFrame
+    rows: list
+    level: np.ndarray
+    radius: float
+
+    @property
+    def fits(self):
+        """The fits as a table (:func:`fits_table`)."""
+        return fits_table(self.rows)
+
+
+def fit_anomalies(
+    kind,
+    channel,
+    easting,
+    northing,
+    clean,
+    noise,
+    grid,
+    *,
+    height,
+    line=None,
+    field_inclination=None,
+    field_declination=None,
+    fit_radius=FIT_RADIUS,
+    max_extra=1,
+    n_sigma=PICK_N_SIGMA,
+    residual_rounds=RESIDUAL_ROUNDS,
+    sweeps=SWEEPS,
+    picks=None,
+    progress=None,
+):
+    """Pick one channel and fit its anomalies with dipoles: the fitting of :func:`process_survey`.
+
+    The picks are grouped (windows that overlap); each datum is weighted by
+    :func:`data_errors` (:data:`WEIGHTED_KINDS`); every group is fitted jointly and
+    backfitted ``sweeps`` times with the background level re-estimated per line
+    (:func:`_fit_channel`); ``residual_rounds`` times the residual is picked for missed
+    targets, which join their nearest group; fits at a depth bound or within
+    :data:`DEDUPE_DISTANCE` of a stronger one are dropped; last, close fits of
+    :data:`REFINE_KINDS` are refitted together (:func:`_refine_close`).
+
+    Parameters
+    ----------
+    kind : {"emi", "mag"}
+        Channel kind.
+    channel : str
+        Channel name.
+    easting, northing : ndarray
+        Corrected positions (m), one per survey row.
+    clean, noise
+        From :func:`levelled_readings`.
+    grid : Grid
+        The channel's grid (:func:`grid_channel`); its spacing is the residual grids'.
+    height : float
+        Sensor height above the ground (m).
+    line : array_like, optional
+        Line label per row, for the per-line level.
+    field_inclination, field_declination : float, optional
+        Earth's field direction (degrees), for a magnetic channel.
+    fit_radius, max_extra, n_sigma, residual_rounds, sweeps
+        As in :func:`process_survey`.
+    picks : pandas.DataFrame, optional
+        :func:`pick_anomalies` of this grid, when already made.
+    progress : callable, optional
+        Called as ``progress(fraction, message)``.
+
+    Returns
+    -------
+    AnomalyFits
+    """
+    from .gridding import grid as make_grid
+    from .targets import pick
+
+    report = progress if callable(progress) else (lambda fraction, message: None)
+    east, north = easting, northing
+    ok = np.isfinite(east) & np.isfinite(north) & np.isfinite(clean)
+    if picks is None:
+        picks = pick_anomalies(kind, channel, grid, noise, n_sigma=n_sigma, fit_radius=fit_radius)
+    found = picks
+    radius = fit_radius_of(kind, fit_radius)
+    report(0.0, f"fitting {len(found)} {channel} anomalies")
+    fit_kwargs = {"bounds": {"depth": FIT_DEPTH_BOUNDS}}
+    if kind == "mag":
+        fit_kwargs.update(field_inclination=field_inclination, field_declination=field_declination)
+    sd = np.full(clean.shape, np.nan)
+    sd[ok] = data_errors(grid, east[ok], north[ok], noise, POSITION_ERROR[kind])
+    state = ((), 0.0)
+    for round_ in range(1 + residual_rounds):
+        state = _fit_channel(
+            kind,
+            east,
+            north,
+            height,
+            clean,
+            found,
+            radius=radius,
+            noise=noise,
+            sd=sd,
+            fit_kwargs=fit_kwargs,
+            sweeps=sweeps if round_ == 0 else 1,
+            max_extra=max_extra,
+            line=line,
+            start=state,
+        )
+        if round_ == residual_rounds:
+            break
+        # anomalies the fits leave unexplained: unresolved neighbours, missed picks
+        index = np.flatnonzero(ok)
+        residual = clean[index] - state[1][index]
+        residual -= _model_near(state[0], east, north, height, index)
+        # in units of each datum's error: position-error misfits are not targets
+        zg = make_grid(east[index], north[index], residual / sd[index], spacing=grid.spacing)
+        more = pick(zg, kind=kind, noise=1.0, n_sigma=n_sigma, **_pick_options(kind))
+        if more.empty:
+            break
+        more["anomaly_id"] += int(found.anomaly_id.max()) + 1 if len(found) else 0
+        more["group_id"] = _join(found, more, GROUP_DISTANCE * radius)
+        found = pd.concat([found, more[found.columns.intersection(more.columns)]])
+        found = found.reset_index(drop=True)
+    points = found[["easting", "northing"]].to_numpy(float)
+    kept = _dedupe([f for f in state[0] if _acceptable(f)], height)
+    if kind in REFINE_KINDS:
+        kept = _refine_close(
+            kind,
+            east,
+            north,
+            height,
+            clean,
+            state[1],
+            kept,
+            radius=radius,
+            sd=sd,
+            fit_kwargs=fit_kwargs,
+        )
+        kept = [f for f in kept if _acceptable(f)]
+    nearest = [_nearest(points, fit) for fit in kept]
+    groups = found.group_id.to_numpy(int)[nearest] if kept else np.zeros(0, int)
+    rows = []
+    for fit, pick_index, group in zip(kept, nearest, groups, strict=True):
+        meta = {
+            "kind": kind,
+            "channel": channel,
+            "anomaly_id": int(found.anomaly_id.iloc[pick_index]),
+            "group_id": int(group),
+            "offset": float(_distances(points[pick_index : pick_index + 1], fit)[0]),
+            "reliable": bool(fit.coherence >= MIN_COHERENCE and fit.converged),
+        }
+        rows.append((meta, fit, int(np.sum(groups == group))))
+    return AnomalyFits(found, rows, np.asarray(state[1], float), radius)
+
+
 def process_survey(
     survey,
     *,
@@ -587,8 +884,6 @@ def process_survey(
         no area (at one point or along one line), which no grid can be made of.
     """
     from .correction import correct
-    from .gridding import grid
-    from .targets import noise_level, pick
 
     report = progress if callable(progress) else (lambda fraction, message: None)
     # everything that can be checked is checked before the work starts
@@ -620,90 +915,33 @@ def process_survey(
     ]
     grids, picks, fit_rows = {}, [], []
     for k, (kind, channel, height) in enumerate(channels):
-        values = survey.readings(channel)
-        ok = np.isfinite(east) & np.isfinite(north) & np.isfinite(values)
-        clean = np.full(values.shape, np.nan)
-        # survey-wide first; per line only from the fits' residual (see _fit_channel)
-        clean[ok] = remove_level(values[ok])
-        noise = noise_level(values[ok])
+        clean, noise = levelled_readings(survey, east, north, channel)
         report(0.2 + 0.8 * k / len(channels), f"gridding {channel}")
-        g = grid(east[ok], north[ok], clean[ok], spacing=spacing, crs=survey.crs, channel=channel)
+        g = grid_channel(east, north, clean, spacing=spacing, crs=survey.crs, channel=channel)
         grids[channel] = g
-        found = pick(g, kind=kind, noise=noise, n_sigma=n_sigma, **_pick_options(kind))
-        radius = fit_radius * (1.25 if kind == "mag" else 1.0)
-        found["group_id"] = _link(found, GROUP_DISTANCE * radius)
-        found.insert(0, "channel", channel)
-        found.insert(0, "kind", kind)
-        report(0.2 + 0.8 * (k + 0.5) / len(channels), f"fitting {len(found)} {channel} anomalies")
-        fit_kwargs = {"bounds": {"depth": FIT_DEPTH_BOUNDS}}
-        if kind == "mag":
-            fit_kwargs.update(
-                field_inclination=field_inclination, field_declination=field_declination
-            )
-        sd = np.full(values.shape, np.nan)
-        sd[ok] = data_errors(g, east[ok], north[ok], noise, POSITION_ERROR[kind])
-        state = ((), 0.0)
-        for round_ in range(1 + residual_rounds):
-            state = _fit_channel(
-                kind,
-                east,
-                north,
-                height,
-                clean,
-                found,
-                radius=radius,
-                noise=noise,
-                sd=sd,
-                fit_kwargs=fit_kwargs,
-                sweeps=sweeps if round_ == 0 else 1,
-                max_extra=max_extra,
-                line=line,
-                start=state,
-            )
-            if round_ == residual_rounds:
-                break
-            # anomalies the fits leave unexplained: unresolved neighbours, missed picks
-            index = np.flatnonzero(ok)
-            residual = clean[index] - state[1][index]
-            residual -= _model_near(state[0], east, north, height, index)
-            # in units of each datum's error: position-error misfits are not targets
-            zg = grid(east[index], north[index], residual / sd[index], spacing=spacing)
-            more = pick(zg, kind=kind, noise=1.0, n_sigma=n_sigma, **_pick_options(kind))
-            if more.empty:
-                break
-            more["anomaly_id"] += int(found.anomaly_id.max()) + 1 if len(found) else 0
-            more["group_id"] = _join(found, more, GROUP_DISTANCE * radius)
-            found = pd.concat([found, more[found.columns.intersection(more.columns)]])
-            found = found.reset_index(drop=True)
-        picks.append(found)
-        points = found[["easting", "northing"]].to_numpy(float)
-        kept = _dedupe([f for f in state[0] if _acceptable(f)], height)
-        if kind in REFINE_KINDS:
-            kept = _refine_close(
-                kind,
-                east,
-                north,
-                height,
-                clean,
-                state[1],
-                kept,
-                radius=radius,
-                sd=sd,
-                fit_kwargs=fit_kwargs,
-            )
-            kept = [f for f in kept if _acceptable(f)]
-        nearest = [_nearest(points, fit) for fit in kept]
-        groups = found.group_id.to_numpy(int)[nearest] if kept else np.zeros(0, int)
-        for fit, pick_index, group in zip(kept, nearest, groups, strict=True):
-            meta = {
-                "kind": kind,
-                "channel": channel,
-                "anomaly_id": int(found.anomaly_id.iloc[pick_index]),
-                "group_id": int(group),
-                "offset": float(_distances(points[pick_index : pick_index + 1], fit)[0]),
-                "reliable": bool(fit.coherence >= MIN_COHERENCE and fit.converged),
-            }
-            fit_rows.append((meta, fit, int(np.sum(groups == group))))
+        fitted = fit_anomalies(
+            kind,
+            channel,
+            east,
+            north,
+            clean,
+            noise,
+            g,
+            height=height,
+            line=line,
+            field_inclination=field_inclination,
+            field_declination=field_declination,
+            fit_radius=fit_radius,
+            max_extra=max_extra,
+            n_sigma=n_sigma,
+            residual_rounds=residual_rounds,
+            sweeps=sweeps,
+            progress=lambda fraction, message, k=k: report(
+                0.2 + 0.8 * (k + 0.5 + 0.5 * fraction) / len(channels), message
+            ),
+        )
+        picks.append(fitted.picks)
+        fit_rows.extend(fitted.rows)
     report(1.0, "done")
     anomalies = pd.concat(picks, ignore_index=True) if picks else pd.DataFrame()
     parameters = {

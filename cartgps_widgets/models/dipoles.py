@@ -17,15 +17,15 @@ ALL = -1
 
 
 class DipolesModel(PanelModel):
-    """Pick anomalies and fit dipoles as :func:`processing.pipeline.process_survey` does.
+    """Pick anomalies and fit dipoles with :func:`processing.pipeline.fit_anomalies`.
 
-    Anomalies are picked on the (level-removed) grids at
-    :data:`processing.pipeline.PICK_N_SIGMA` times the channel's along-track
-    noise; each chosen anomaly is fitted with
-    :func:`processing.dipole_fit.fit_seeded` on the data within
-    :data:`processing.pipeline.FIT_RADIUS` of it (a quarter more for magnetics),
-    one dipole seeded at each pick in that window, and keeps the dipoles whose
-    nearest pick is its own.
+    The step of :func:`processing.pipeline.process_survey`, on the grids the
+    gridding panel made: picks by :func:`processing.pipeline.pick_anomalies` on the
+    level-removed grid, then the pipeline's grouped, weighted, backfitted joint fits
+    with their residual rounds, dedupe and close-fit refit. The panel holds no
+    science of its own: with the same parameters it gives the report's fits. Fitting
+    one anomaly (``selection``) fits its channel so and keeps the dipoles of the
+    anomaly's group.
 
     Traits
     ------
@@ -78,6 +78,8 @@ class DipolesModel(PanelModel):
         self._survey_changed(None)
 
     def _survey_changed(self, change):
+        # the full pick tables of find(), by channel, for fit_anomalies
+        self._picks = {}
         survey = self.shared.survey
         if survey is None:
             return
@@ -130,86 +132,65 @@ class DipolesModel(PanelModel):
         """
         import pandas as pd
 
-        from processing.pipeline import PICK_N_SIGMA
-        from processing.targets import noise_level, pick
+        from processing.pipeline import levelled_readings, pick_anomalies
 
         with self.task("picking anomalies"):
             survey = self.shared.require_survey()
-            picks = []
+            picks, self._picks = [], {}
             for kind, channel, _ in self._channels():
                 grid = self.shared.require_grid(channel)
-                noise = noise_level(survey.readings(channel))
-                found = pick(grid, kind=kind, noise=noise, n_sigma=PICK_N_SIGMA)
-                found = found[["anomaly_id", "easting", "northing", "value"]].copy()
-                found.insert(0, "channel", channel)
-                found.insert(0, "kind", kind)
-                picks.append(found)
+                correction = self.shared.require_correction()
+                _, noise = levelled_readings(
+                    survey, correction.easting, correction.northing, channel
+                )
+                found = pick_anomalies(kind, channel, grid, noise)
+                self._picks[channel] = found
+                picks.append(
+                    found[["kind", "channel", "anomaly_id", "easting", "northing", "value"]]
+                )
             self.anomalies = pd.concat(picks, ignore_index=True)
             self.selection = ALL
             self.fits, self.windows = None, {}
             self.status = f"{len(self.anomalies)} anomalies picked"
         return self.anomalies
 
-    def _fit_one(self, row, survey, correction):
-        from processing.dipole_fit import fit_seeded
-        from processing.pipeline import FIT_RADIUS, MIN_COHERENCE, remove_level
+    def _fit_channel(self, kind, channel, height, survey, correction, progress):
+        """:func:`processing.pipeline.fit_anomalies` of one channel with this panel's values."""
+        from processing.pipeline import fit_anomalies, levelled_readings
 
-        kind, channel = row.kind, row.channel
-        height = self.emi_height if kind == "emi" else self.mag_height
-        radius = FIT_RADIUS * (1.25 if kind == "mag" else 1.0)
         east, north = correction.easting, correction.northing
-        values = survey.readings(channel)
-        ok = np.isfinite(east) & np.isfinite(north) & np.isfinite(values)
-        clean = np.full(values.shape, np.nan)
-        line = survey.get("line")
-        clean[ok] = remove_level(values[ok], line=None if line is None else np.asarray(line)[ok])
-        near = np.flatnonzero(ok & (np.hypot(east - row.easting, north - row.northing) <= radius))
-        if near.size < 30:
-            return [], None
-        same = self.anomalies[self.anomalies.channel == channel]
-        pe, pn = same.easting.to_numpy(float), same.northing.to_numpy(float)
-        between = np.hypot(pe - row.easting, pn - row.northing)
-        inside = np.flatnonzero(between <= radius)
-        inside = inside[np.argsort(between[inside])][:3]
-        extra = {}
-        if kind == "mag":
-            extra = dict(
-                field_inclination=self.field_inclination,
-                field_declination=self.field_declination,
-            )
-        e, n, d = east[near], north[near], clean[near]
-        multi = fit_seeded(
+        clean, noise = levelled_readings(survey, east, north, channel)
+        fitted = fit_anomalies(
             kind,
-            e,
-            n,
-            np.full(near.size, float(height)),
-            d,
-            np.column_stack([pe[inside], pn[inside]]),
-            max_extra=1 if len(inside) < 3 else 0,
-            seed=int(row.anomaly_id) + 1,
-            **extra,
+            channel,
+            east,
+            north,
+            clean,
+            noise,
+            self.shared.require_grid(channel),
+            height=height,
+            line=survey.get("line"),
+            field_inclination=self.field_inclination,
+            field_declination=self.field_declination,
+            picks=self._picks[channel],
+            progress=progress,
         )
-        rows, model = [], np.zeros(near.size)
-        for fit in multi.dipoles:
+        return fitted, clean
+
+    @staticmethod
+    def _window(row, fitted, clean, correction, height):
+        """(easting, northing, data, model) within the fit radius of a pick, or None."""
+        east, north = correction.easting, correction.northing
+        near = np.isfinite(east) & np.isfinite(north) & np.isfinite(clean)
+        near &= np.hypot(east - row.easting, north - row.northing) <= fitted.radius
+        index = np.flatnonzero(near)
+        if index.size == 0:
+            return None
+        e, n = east[index], north[index]
+        model = np.zeros(index.size)
+        for _, fit, _ in fitted.rows:
             model += fit.predict(e, n, float(height))
-            p = fit.parameters
-            to_picks = np.hypot(pe - p["target_easting"], pn - p["target_northing"])
-            own = int(np.argmin(to_picks)) == int(
-                np.flatnonzero(same.anomaly_id == row.anomaly_id)[0]
-            )
-            if not own:
-                continue
-            meta = {
-                "kind": kind,
-                "channel": channel,
-                "anomaly_id": int(row.anomaly_id),
-                "offset": float(
-                    np.hypot(p["target_easting"] - row.easting, p["target_northing"] - row.northing)
-                ),
-                "reliable": bool(fit.coherence >= MIN_COHERENCE and fit.converged),
-            }
-            rows.append((meta, fit, multi.n_dipoles))
-        return rows, (e, n, d, model)
+        return e, n, clean[index] - fitted.level[index], model
 
     def run(self):
         """Fit the selected anomaly (or all of them), picking first if needed.
@@ -219,6 +200,8 @@ class DipolesModel(PanelModel):
         pandas.DataFrame
             ``fits``, also handed on as ``shared.fits``.
         """
+        import pandas as pd
+
         from processing.pipeline import fits_table
 
         if self.anomalies is None:
@@ -235,19 +218,43 @@ class DipolesModel(PanelModel):
                     f"no anomaly {self.selection} (there are {len(self.anomalies)})",
                     fix="choose one from the table, or all",
                 )
-            rows, windows = [], {}
-            for k, i in enumerate(chosen):
-                row = self.anomalies.iloc[i]
-                self.report(
-                    k / max(len(chosen), 1), f"fitting {row.channel} anomaly {row.anomaly_id}"
+            heights = {channel: (kind, height) for kind, channel, height in self._channels()}
+            wanted = list(dict.fromkeys(self.anomalies.channel.iloc[chosen]))
+            if self.selection == ALL:
+                wanted = list(heights)
+            # channels picked by find() and still chosen
+            wanted = [c for c in wanted if c in heights and c in self._picks]
+            rows, windows, picks = [], {}, []
+            for k, channel in enumerate(wanted):
+                kind, height = heights[channel]
+                fitted, clean = self._fit_channel(
+                    kind,
+                    channel,
+                    height,
+                    survey,
+                    correction,
+                    lambda fraction, message, k=k: self.report(
+                        (k + fraction) / len(wanted), message
+                    ),
                 )
-                got, window = self._fit_one(row, survey, correction)
+                got = fitted.rows
+                if self.selection != ALL:
+                    row = self.anomalies.iloc[self.selection]
+                    own = self._picks[channel]
+                    group = int(own.group_id[own.anomaly_id == row.anomaly_id].iloc[0])
+                    got = [r for r in got if r[0]["group_id"] == group]
                 rows.extend(got)
-                if window is not None:
-                    windows[i] = window
+                picks.append(fitted.picks)
+                for i in chosen:
+                    row = self.anomalies.iloc[i]
+                    if row.channel == channel:
+                        window = self._window(row, fitted, clean, correction, height)
+                        if window is not None:
+                            windows[i] = window
             self.windows = windows
             self.fits = fits_table(rows)
-            self.shared.anomalies = self.anomalies
+            # every pick, those of the residual rounds too, as process_survey gives them
+            self.shared.anomalies = pd.concat(picks, ignore_index=True) if picks else None
             self.shared.fits = self.fits
             self.status = f"{len(self.fits)} dipoles fitted to {len(chosen)} anomalies"
         return self.fits

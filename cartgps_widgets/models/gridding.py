@@ -13,10 +13,11 @@ __all__ = ["GriddingModel"]
 
 
 class GriddingModel(PanelModel):
-    """Grid a channel with :func:`processing.gridding.grid`, background level removed.
+    """Grid a channel as :func:`processing.pipeline.process_survey` does.
 
-    The level is taken out per line as :func:`processing.pipeline.process_survey`
-    does, so the grid is the one the report picks and fits on.
+    The readings are levelled by :func:`processing.pipeline.levelled_readings` and
+    gridded by :func:`processing.pipeline.grid_channel`, so with the same settings
+    the grid is the one the report picks and fits on.
 
     Traits
     ------
@@ -78,19 +79,15 @@ class GriddingModel(PanelModel):
 
     def grid_channel(self, channel):
         """Grid ``channel`` with this panel's settings into ``shared.grids``; return the grid."""
-        from processing.gridding import grid
-        from processing.pipeline import remove_level
+        from processing.pipeline import grid_channel, levelled_readings
 
         survey = self.shared.require_survey()
         correction = self.shared.require_correction()
-        values = survey.readings(channel)
         east, north = correction.easting, correction.northing
-        ok = np.isfinite(east) & np.isfinite(north) & np.isfinite(values)
-        line = survey.get("line")
-        clean = remove_level(values[ok], line=None if line is None else np.asarray(line)[ok])
-        result = grid(
-            east[ok],
-            north[ok],
+        clean, _ = levelled_readings(survey, east, north, channel)
+        result = grid_channel(
+            east,
+            north,
             clean,
             spacing=self.spacing,
             method=self.method,
