@@ -414,12 +414,11 @@ def test_cancelling_flags_a_dipole_predicting_far_more_than_the_data():
 
 
 def test_fit_seeded_keeps_no_cancelling_magnetic_pair():
-    # One pick's magnetic window of benchmarks/bench_targets.py's survey 22 (σ² 1e-5, the
-    # data minus the other groups' model), saved from process_survey: there the extra
-    # dipole and the seeded one fitted the residual with two large opposite moments,
-    # each predicting 15 times the largest datum, and a 25 A·m² target was reported.
-    # (That pair came from fits stopped early at UTM coordinates, which optimising
-    # offsets from a local origin ended; the rule itself is checked above.)
+    # One pick's magnetic window (σ² 1e-5, the data minus the other groups' model; see
+    # tests/data/README.md), where fits stopped early at UTM coordinates gave the extra
+    # dipole and the seeded one two large opposite moments, each predicting 15 times the
+    # largest datum, and a 25 A·m² target. Fitting offsets from a local origin avoids the
+    # pair; the cancelling rule itself is checked above.
     saved = np.load(Path(__file__).parent / "data" / "cancelling_mag_group.npz")
     sensors = (saved["easting"], saved["northing"], saved["upward"])
     data = saved["data"]

@@ -62,9 +62,8 @@ def fit_sim(sigma2, seed, **params):
     return hmm, sim.truth["true_state"].to_numpy()
 
 
-# Measured agreement with the simulator's labels, seeds 0-4, detour_states=7:
-# sigma2 = 1e-6: 0.989 on every seed; 1e-5: 0.989-0.990; 1e-4: 0.986-0.990; 1e-3: 0.875-0.881.
-# (The report's five sub-states: 0.861-0.963 at 1e-6, 0.986-0.990 at 1e-4.)
+# With seven detour sub-states about 99 % of the labels agree with the simulator's at
+# sigma2 1e-6 to 1e-4 (88 % at 1e-3); with the report's five, as few as 86 % at 1e-6.
 # The thresholds leave about two points of margin.
 @pytest.mark.parametrize(("sigma2", "threshold"), [(1e-6, 0.965), (1e-4, 0.96)])
 @pytest.mark.parametrize("seed", [0, 3])
