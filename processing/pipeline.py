@@ -123,16 +123,33 @@ class ProcessResult:
 
 
 def _groups(easting, northing, radius):
-    """Label picks whose fit windows overlap (closer than 2 radius) with one group id."""
-    n = len(easting)
-    group = np.arange(n)
-    for i in range(n):
-        for j in range(i + 1, n):
-            if np.hypot(easting[i] - easting[j], northing[i] - northing[j]) < 2 * radius:
-                old, new = group[j], group[i]
-                group[group == old] = new
-    _, labels = np.unique(group, return_inverse=True)
-    return labels
+    """Label picks whose fit windows overlap (closer than 2 radius) with one group id.
+
+    The groups are the connected components of the graph of such pairs; they are
+    numbered in the order of their first pick.
+
+    Examples
+    --------
+    >>> _groups(np.array([0.0, 5.0, 0.5, 1.2]), np.zeros(4), 0.4).tolist()
+    [0, 1, 0, 0]
+    """
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+    from scipy.spatial import cKDTree
+
+    east, north = np.asarray(easting, float), np.asarray(northing, float)
+    n = east.size
+    if n == 0:
+        return np.zeros(0, int)
+    # a hair wider than the rule, which the exact distances below then apply strictly
+    pairs = cKDTree(np.column_stack([east, north])).query_pairs(
+        2 * radius * (1 + 1e-9), output_type="ndarray"
+    )
+    i, j = pairs[:, 0], pairs[:, 1]
+    close = np.hypot(east[i] - east[j], north[i] - north[j]) < 2 * radius
+    graph = coo_matrix((np.ones(int(close.sum())), (i[close], j[close])), shape=(n, n))
+    _, labels = connected_components(graph, directed=False)
+    return labels.astype(int)
 
 
 def _link(found, distance):
