@@ -93,6 +93,7 @@ def lab(tmp_path):
         log.close()
 
 
+@pytest.mark.slow
 def test_workbench_in_jupyterlab(lab, artifacts):
     base, token = lab
     with sync_playwright() as p:

@@ -108,6 +108,7 @@ def tasks_seen_by(address, prefix):
         )
 
 
+@pytest.mark.slow
 def test_cli_study_on_a_cluster_equals_the_local_run(cluster, tmp_path):
     env = {**os.environ, "TQDM_DISABLE": "1"}
     base = [
@@ -161,6 +162,7 @@ def test_local_schedulers_agree(scheduler):
     pd.testing.assert_frame_equal(gps_filter_study(scheduler=scheduler, **kw).summary, reference)
 
 
+@pytest.mark.slow
 def test_unreachable_scheduler_is_a_clear_error():
     from processing import SurveyError
 

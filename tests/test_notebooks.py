@@ -191,6 +191,7 @@ def test_motion_study_notebook(tmp_path):
     assert len(list(out.glob("*.png"))) >= 3 and (out / "motion_study.csv").is_file()
 
 
+@pytest.mark.slow
 def test_dipole_sensitivity_notebook(tmp_path):
     out, _ = _run(
         "dipole_sensitivity",
