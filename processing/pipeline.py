@@ -71,9 +71,9 @@ MIN_SIGNAL = 3.0
 #: misfits are not taken for missed targets.
 POSITION_ERROR = {"emi": 0.01, "mag": 0.02}
 #: Channel kinds whose fits are weighted by :func:`data_errors` ("effective
-#: variance"). On benchmarks/bench_targets.py weighting raised the EMI score from
-#: 0.75 to 0.80; the magnetic fits were not weighted (0.93 without it), since the
-#: weights also blind a fit to the steep flanks that fix a 1/r³ anomaly's depth.
+#: variance"). They make the EMI fits closer to the truth; the magnetic fits are not
+#: weighted, since the weights also blind a fit to the steep flanks that fix a 1/r³
+#: anomaly's depth.
 WEIGHTED_KINDS = ("emi",)
 #: Sweeps of :func:`_fit_channel`: each group refitted with its neighbours' model removed.
 SWEEPS = 2
@@ -85,10 +85,10 @@ CLOSE_DISTANCE = 1.2
 #: Most fits refitted together that way.
 CLOSE_MAX = 3
 #: Channel kinds whose close fits are refitted so. Magnetic groups keep their fits:
-#: there the refit lowered benchmarks/bench_targets.py's score (0.91 to 0.81 on seeds
-#: 11-18), since a 1/r³ window also holds tails of farther targets and extra dipoles,
-#: and a deep dipole soaking those up fits the window better (by more than 30 % of
-#: the residual, so no acceptance threshold separates it) than the true pair.
+#: there the refit makes them worse, since a 1/r³ window also holds tails of farther
+#: targets and extra dipoles, and a deep dipole soaking those up fits the window better
+#: (by more than 30 % of the residual, so no acceptance threshold separates it) than
+#: the true pair.
 REFINE_KINDS = ("emi",)
 #: Each dipole's model is evaluated this far (m) from it when removed from other
 #: groups' data: a 1 m deep EMI target still gives a quarter of its peak 1.5 m away.

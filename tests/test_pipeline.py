@@ -1,5 +1,5 @@
 """Tests of processing.pipeline and processing.targets: picking, lobe merging, fits with
-uncertainties. The held-out-survey scoring of issue 5 is benchmarks/bench_targets.py."""
+uncertainties. benchmarks/bench_targets.py scores the fits on held-out surveys."""
 
 import numpy as np
 import pandas as pd
