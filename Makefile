@@ -33,12 +33,12 @@ test: install system-deps lint
 	$(BIN)/python -m pytest
 
 lint: install
-	$(BIN)/ruff check processing cartgps_widgets tests benchmarks example_surveys
-	$(BIN)/ruff format --check processing cartgps_widgets tests benchmarks example_surveys
+	$(BIN)/ruff check _cartgps_cli.py processing cartgps_widgets tests benchmarks example_surveys
+	$(BIN)/ruff format --check _cartgps_cli.py processing cartgps_widgets tests benchmarks example_surveys
 
 format: install
-	$(BIN)/ruff format processing cartgps_widgets tests benchmarks
-	$(BIN)/ruff check --fix processing cartgps_widgets tests benchmarks
+	$(BIN)/ruff format _cartgps_cli.py processing cartgps_widgets tests benchmarks
+	$(BIN)/ruff check --fix _cartgps_cli.py processing cartgps_widgets tests benchmarks
 
 demo: install
 	rm -rf $(DEMO_OUT)
