@@ -49,7 +49,7 @@ def one_clean_message(result, *expected):
 
 
 def tmpfs(path, options):
-    """Mount a tmpfs at ``path``: as root this must work (CI runs as root); else skip."""
+    """Mount a tmpfs at ``path``: as root (CI) this must work; a developer's non-root run skips."""
     path.mkdir()
     done = subprocess.run(
         ["mount", "-t", "tmpfs", "-o", options, "tmpfs", str(path)],
@@ -57,7 +57,7 @@ def tmpfs(path, options):
         text=True,
     )
     if done.returncode != 0:
-        if os.geteuid() != 0:
+        if os.geteuid() != 0 and not os.environ.get("CI"):
             pytest.skip("mounting a tmpfs needs root")
         pytest.fail(f"cannot mount a tmpfs as root: {done.stderr}")
     return path
