@@ -5,7 +5,7 @@ Run: ``.venv/bin/python benchmarks/bench_dipole.py``
 1. Total-field anomaly of one dipole on 200,000 points: harmonica's
    ``dipole_magnetic(field="b")`` (numba, serial and parallel) projected on the
    main-field direction, which is what a total-field magnetometer needs, against
-   ``processing.dipole.mag_anomaly`` (one fused numba kernel). Same inputs, same
+   ``processing.dipoles.mag_anomaly`` (one fused numba kernel). Same inputs, same
    run; the numbers are checked to agree before timing.
 2. One 10-start EMI fit and one 10-start magnetic fit on a typical anomaly patch
    (5 passes 0.5 m apart, 0.05 m samples over 4 m: 400 points, mild noise).
@@ -19,7 +19,8 @@ import time
 
 import numpy as np
 
-from processing import dipole, dipole_fit
+from processing.dipoles import _dipole as dipole
+from processing.dipoles import _dipole_fit as dipole_fit
 
 N_POINTS = 200_000
 FIELD = dict(field_inclination=65.0, field_declination=-4.0)

@@ -41,9 +41,13 @@ from test_precision import (  # noqa: E402
 )
 
 from processing import read_survey  # noqa: E402
-from processing.correction import DEFAULT_ORDER, HMM_ORDERS, correct  # noqa: E402
-from processing.filters import WINDOWS  # noqa: E402
-from processing.terrain import Terrain  # noqa: E402
+from processing.positioning import (  # noqa: E402
+    DEFAULT_ORDER,
+    HMM_ORDERS,
+    WINDOWS,  # noqa: E402
+    correct,
+)
+from processing.simulation import Terrain  # noqa: E402
 
 ORIGIN = (400000.0, 4200000.0)
 SHIFT = (50000.0, 100000.0)

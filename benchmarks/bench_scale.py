@@ -34,11 +34,10 @@ pyogrio.write_dataframe(gdf, out, layer="fixes", driver="GPKG")
 def make_survey(n_fixes, path, **options):
     """A boustrophedon survey of about ``n_fixes`` fixes, 50 m passes, with an EMI channel.
 
-    ``options`` go to :func:`processing.simulate.realistic_survey` over the defaults here
+    ``options`` go to :func:`processing.simulation.realistic_survey` over the defaults here
     (e.g. ``attitude=True``, ``terrain=...``, ``origin=...``).
     """
-    from processing.sensors import BuriedTarget, sensor_channels, target_table
-    from processing.simulate import realistic_survey
+    from processing.simulation import BuriedTarget, realistic_survey, sensor_channels, target_table
 
     per_pass = int(50.0 / 0.05) + 16
     n_passes = max(2, round(n_fixes / per_pass))

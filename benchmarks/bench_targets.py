@@ -13,9 +13,8 @@ import time
 import numpy as np
 import pandas as pd
 
-from processing.pipeline import process_survey
-from processing.sensors import BuriedTarget
-from processing.simulate import realistic_survey
+from processing.simulation import BuriedTarget, realistic_survey
+from processing.workflow import process_survey
 
 FIELD = (65.0, 2.0)
 

@@ -17,7 +17,7 @@ import numpy as np
 from hmmlearn.base import BaseHMM
 
 from processing.motion import CartMotionHMM
-from processing.simulate import realistic_survey
+from processing.simulation import realistic_survey
 
 N_FIXES = 400_000
 N_BIG = 1_000_000

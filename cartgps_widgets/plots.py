@@ -338,7 +338,7 @@ def grid_figure(grid, anomalies=None, fits=None, *, title=None, units=""):
 
     Parameters
     ----------
-    grid : processing.gridding.Grid
+    grid : processing.anomalies.Grid
     anomalies : pandas.DataFrame, optional
         Picks with ``easting``/``northing`` (m), drawn as crosses.
     fits : pandas.DataFrame, optional

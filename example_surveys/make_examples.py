@@ -9,8 +9,7 @@ import numpy as np
 import pandas as pd
 import pyproj
 
-from processing.sensors import BuriedTarget
-from processing.simulate import realistic_survey
+from processing.simulation import BuriedTarget, realistic_survey
 
 HERE = Path(__file__).resolve().parent
 #: A field in UTM zone 16N (EPSG:32616); passes run 30° east of north.

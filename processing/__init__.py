@@ -1,6 +1,5 @@
 """cartgps processing: readers, corrections, models and exports for cart-borne UXO surveys."""
 
-from .correction import METHODS, Correction, correct
 from .errors import (
     ColumnError,
     FormatError,
@@ -9,8 +8,8 @@ from .errors import (
     TooFewFixesError,
     ValueRangeError,
 )
-from .export import write_geopackage
-from .readers import FORMATS, read_survey
+from .io import FORMATS, read_survey, write_geopackage
+from .positioning import METHODS, Correction, correct
 from .survey import Survey
 
 __version__ = "0.1.0"

@@ -1,7 +1,7 @@
 """The one home of argument checks: options and parameters checked before any work starts.
 
 The command (:mod:`processing.cli`), :func:`processing.correct` and
-:func:`processing.pipeline.process_survey` all call these, so a Python user gets the
+:func:`processing.workflow.process_survey` all call these, so a Python user gets the
 same message as a shell user, and the command can refuse a bad run before it reads,
 corrects or grids anything. Every check raises a :class:`processing.errors.SurveyError`
 subclass naming the file (when a survey is concerned), the option (as the command
@@ -148,7 +148,7 @@ def _check_antenna(antenna_height, antenna_offset):
 def _check_order(method, order, survey=None):
     if order is None:
         return
-    from .correction import DEFAULT_ORDER
+    from .positioning._correction import DEFAULT_ORDER
 
     if method not in ORDER_METHODS:
         raise SurveyError(
@@ -213,8 +213,8 @@ def check_correct_options(
 0 to 5 m, the plausible range of a GPS antenna's height above the ground on a cart's mast. \
 Fix: give it in m (e.g. --antenna-height 1.2).
     """
-    from .correction import METHODS
-    from .filters import WINDOWS
+    from .positioning._correction import METHODS
+    from .positioning._filters import WINDOWS
 
     if method not in METHODS:
         raise SurveyError(
@@ -423,7 +423,7 @@ def check_process_options(
     require_field=True,
     path=None,
 ):
-    """Check the options of :func:`processing.pipeline.process_survey`, before it runs.
+    """Check the options of :func:`processing.workflow.process_survey`, before it runs.
 
     Parameters
     ----------
@@ -433,7 +433,7 @@ def check_process_options(
         cover an area (see :func:`check_grid_area`).
     emi_channel, emi_height, mag_channel, mag_height, field_inclination, \
 field_declination, spacing, method, antenna_height, antenna_offset
-        As :func:`processing.pipeline.process_survey` takes them.
+        As :func:`processing.workflow.process_survey` takes them.
     require_channel : bool
         Whether a channel is required (a campaign without one corrects positions only;
         the report chooses channels itself).
@@ -511,7 +511,7 @@ def check_geopackage_output(path, channels=(), *, overwrite=False):
     """Refuse, before the work, an output that :func:`processing.write_geopackage` would refuse.
 
     The name must end in ``.gpkg``; no two channels may share a raster table name
-    (:func:`processing.export.grid_table_name`); and without ``overwrite`` no grid
+    (:func:`processing.io.grid_table_name`); and without ``overwrite`` no grid
     GeoTIFF of the given channels (``<stem>_grid_<channel>.tif``) may exist beside it.
 
     Parameters
@@ -538,7 +538,7 @@ file name ending in .gpkg.
     from pathlib import Path
 
     from .errors import OutputError
-    from .export import grid_table_name
+    from .io._export import grid_table_name
 
     path = Path(path)
     if path.suffix.lower() != ".gpkg":
@@ -568,7 +568,7 @@ file name ending in .gpkg.
 def check_layer_columns(survey):
     """Refuse a survey whose ``fixes`` layer would exceed a GeoPackage table's columns.
 
-    The layer holds :data:`processing.export.FIXES_COLUMNS`, every carried input
+    The layer holds :data:`processing.io.FIXES_COLUMNS`, every carried input
     column (those that supplied easting and northing travel as ``easting_raw`` and
     ``northing_raw``), the fid and the geometry.
 
@@ -576,7 +576,7 @@ def check_layer_columns(survey):
     ------
     processing.errors.ColumnError
     """
-    from .export import FIXES_COLUMNS
+    from .io._export import FIXES_COLUMNS
 
     replaced = {survey.roles[r] for r in ("easting", "northing") if r in survey.roles}
     carried = sum(1 for c in survey.table.columns if c not in replaced)

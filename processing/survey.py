@@ -49,7 +49,7 @@ ROLES = (
     "pitch",
     "heading",
 )
-#: The attitude roles, in degrees (see ``processing.orientation`` for conventions).
+#: The attitude roles, in degrees (see ``processing.positioning._orientation`` for conventions).
 ATTITUDE_ROLES = ("roll", "pitch", "heading")
 
 

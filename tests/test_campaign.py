@@ -8,8 +8,8 @@ import pytest
 import shapely
 
 from processing import SurveyError
-from processing.campaign import INDEX_NAME, expand_surveys, process_campaign
-from processing.simulate import realistic_survey
+from processing.simulation import realistic_survey
+from processing.workflow import INDEX_NAME, expand_surveys, process_campaign
 
 
 @pytest.fixture(scope="module")

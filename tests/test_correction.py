@@ -2,7 +2,7 @@ import numpy as np
 import pytest
 
 from processing import METHODS, SurveyError, correct
-from processing.filters import linear_predictive, lowpass
+from processing.positioning import linear_predictive, lowpass
 
 
 def test_raw_returns_the_recorded_positions(small_survey):
@@ -62,7 +62,7 @@ def rms_error(correction, truth):
 )
 def test_default_beats_the_reports_lpf6_baseline(sigma2, azimuth, height, seed):
     """Issue 3: on tilted, detoured, turned surveys of any azimuth, auto < LPF-6."""
-    from processing.simulate import realistic_survey
+    from processing.simulation import realistic_survey
 
     sim = realistic_survey(
         sigma2=sigma2, seed=seed, azimuth=azimuth, antenna_height=height, origin=(5e5, 4.4e6)
@@ -79,7 +79,7 @@ def test_default_beats_the_reports_lpf6_baseline(sigma2, azimuth, height, seed):
 
 def test_smoother_matches_an_oracle_line_fit_on_straight_passes():
     """A straight-line fit told the true segmentation: the smoother matches it on passes."""
-    from processing.simulate import realistic_survey
+    from processing.simulation import realistic_survey
 
     sim = realistic_survey(sigma2=1e-4, seed=5, azimuth=20.0, antenna_height=0.0)
     survey = sim.to_survey()
@@ -105,8 +105,7 @@ def test_smoother_matches_an_oracle_line_fit_on_straight_passes():
 
 def test_imu_method_removes_the_lever_arm_on_rough_ground():
     """Issue 4: with attitude and the mast height, auto takes the tilt out."""
-    from processing.simulate import realistic_survey
-    from processing.terrain import Terrain
+    from processing.simulation import Terrain, realistic_survey
 
     rough = Terrain(grade_along=0.03, grade_across=0.04, undulation=0.04, wavelength=2.5)
     sim = realistic_survey(
@@ -135,8 +134,7 @@ def test_imu_without_attitude_is_refused(small_survey):
 
 
 def test_pitch_from_the_elevation_track_helps_without_an_imu():
-    from processing.simulate import realistic_survey
-    from processing.terrain import Terrain
+    from processing.simulation import Terrain, realistic_survey
 
     rough = Terrain(grade_along=0.03, grade_across=0.04, undulation=0.04, wavelength=2.5)
     sim = realistic_survey(sigma2=1e-5, seed=4, azimuth=35.0, antenna_height=1.2, terrain=rough)
@@ -148,7 +146,7 @@ def test_pitch_from_the_elevation_track_helps_without_an_imu():
 
 
 def test_hmm_method_uses_the_reports_orders():
-    from processing.simulate import realistic_survey
+    from processing.simulation import realistic_survey
 
     sim = realistic_survey(sigma2=1e-6, seed=0)
     c = correct(sim.to_survey(), "hmm")
@@ -158,7 +156,7 @@ def test_hmm_method_uses_the_reports_orders():
 
 def test_auto_with_attitude_but_no_mast_height_falls_back_to_the_smoother():
     """`cartgps process` gives no --antenna-height: attitude columns must not make it fail."""
-    from processing.simulate import realistic_survey
+    from processing.simulation import realistic_survey
 
     survey = realistic_survey(sigma2=1e-5, seed=1, attitude=True).to_survey()
     assert survey.has_attitude

@@ -181,7 +181,7 @@ def test_unreachable_scheduler_is_a_clear_error():
 
 def test_campaign_on_the_cluster(cluster, tmp_path):
     """`cartgps process FOLDER --scheduler tcp://...` sends one task per survey there."""
-    from processing.simulate import realistic_survey
+    from processing.simulation import realistic_survey
 
     src = tmp_path / "in"
     src.mkdir()

@@ -1,4 +1,4 @@
-"""Tests of processing.dipole (forward models, Jacobians) against independent references.
+"""Tests of processing.dipoles._dipole (forward models, Jacobians) against independent references.
 
 References: harmonica's dipole_magnetic, a straightforward NumPy transcription of
 the formulas (no code shared with the module), textbook values, symmetries and
@@ -14,8 +14,7 @@ import numpy as np
 import pytest
 from dipole_common import FIELD, TABLE_1, unit_axis
 
-from processing import dipole
-from processing.dipole import (
+from processing.dipoles import (
     EMI_PARAMETERS,
     MAG_PARAMETERS,
     emi_jacobian,
@@ -24,6 +23,7 @@ from processing.dipole import (
     mag_anomaly_induced,
     mag_jacobian,
 )
+from processing.dipoles import _dipole as dipole
 from processing.errors import ColumnError, SurveyError, ValueRangeError
 
 MU0_4PI = 1e-7
@@ -423,17 +423,18 @@ def test_bad_input_messages():
     assert issubclass(ValueRangeError, SurveyError) and issubclass(SurveyError, ValueError)
 
 
-def test_fit_names_stay_reachable_from_dipole():
-    """The fits moved to processing.dipole_fit; the old import path still works."""
-    from processing import dipole_fit
-    from processing.dipole import DipoleFit, fit_emi, remove_background
+def test_fit_names_are_public_in_dipoles_and_not_forwarded():
+    """The fits are public through processing.dipoles, and the forward-model module no longer
+    forwards them (no module ``__getattr__``)."""
+    import processing.dipoles as dipoles
+    from processing.dipoles import _dipole_fit as dipole_fit
 
-    assert fit_emi is dipole_fit.fit_emi
-    assert DipoleFit is dipole_fit.DipoleFit
-    assert remove_background is dipole_fit.remove_background
-    assert "fit_multi" in dir(dipole)
-    with pytest.raises(AttributeError, match="no attribute 'fit_everything'"):
-        _ = dipole.fit_everything
+    assert dipoles.fit_emi is dipole_fit.fit_emi
+    assert dipoles.DipoleFit is dipole_fit.DipoleFit
+    assert dipoles.remove_background is dipole_fit.remove_background
+    assert {"fit_emi", "fit_multi", "DipoleFit"} <= set(dipoles.__all__)
+    assert not hasattr(dipole, "fit_multi")
+    assert not hasattr(dipole, "__getattr__")
 
 
 def test_kernels_run_without_jit():
@@ -441,7 +442,7 @@ def test_kernels_run_without_jit():
     script = textwrap.dedent(
         """
         import numpy as np
-        from processing.dipole import emi_jacobian, mag_jacobian
+        from processing.dipoles import emi_jacobian, mag_jacobian
         e, n = np.meshgrid(np.linspace(-1, 1, 5), np.linspace(-1, 1, 4))
         v, j = emi_jacobian(e, n, 0.4, target_easting=0.1, target_northing=0.0, depth=0.5,
                             m1=2.0, m2=9.0, inclination=60.0, azimuth=30.0)

@@ -1,4 +1,4 @@
-"""Tests of processing.dipole_fit: recovery of known targets and their uncertainties.
+"""Tests of processing.dipoles._dipole_fit: recovery of known targets and their uncertainties.
 
 References: recovery of known parameters from synthetic data (Table 1 of the
 report), coverage of the true values by the reported uncertainties, the report's
@@ -12,21 +12,24 @@ import pytest
 from dipole_common import EMI_HEIGHT, FIELD, MAG_HEIGHT, TABLE_1, report_grid, unit_axis
 from scipy.interpolate import griddata
 
-from processing import dipole_fit
-from processing.dipole import EMI_PARAMETERS, MAG_PARAMETERS, emi_response, mag_anomaly
-from processing.dipole_fit import (
+from processing.dipoles import (
     BACKGROUND_METHODS,
     CRITERIA,
+    EMI_PARAMETERS,
     KINDS,
+    MAG_PARAMETERS,
     cancelling,
+    emi_response,
     fit_emi,
     fit_emi_grid,
     fit_mag,
     fit_mag_grid,
     fit_multi,
     fit_seeded,
+    mag_anomaly,
     remove_background,
 )
+from processing.dipoles import _dipole_fit as dipole_fit
 from processing.errors import ColumnError, SurveyError, ValueRangeError
 
 # ---------------------------------------------------------------------------------

@@ -1,6 +1,6 @@
-"""Tests of processing.dipole_search: the linear parts at a trial position, and starts.
+"""Tests of processing.dipoles._dipole_search: the linear parts at a trial position, and starts.
 
-References: the forward models of processing.dipole (the design matrices must
+References: the forward models of processing.dipoles._dipole (the design matrices must
 reproduce them exactly), eigen-decomposition of a known tensor, and recovery of
 random noise-free targets and close pairs, whose global minimum is the truth.
 """
@@ -8,16 +8,18 @@ random noise-free targets and close pairs, whose global minimum is the truth.
 import numpy as np
 import pytest
 
-from processing.dipole import _field_direction, emi_response, mag_anomaly
-from processing.dipole_fit import fit_emi, fit_mag, refine_joint
-from processing.dipole_search import (
+from processing.dipoles import (
     axisymmetric,
     best_tensor,
     candidates,
+    fit_emi,
+    fit_mag,
     joint_positions,
     mag_design,
+    refine_joint,
     tensor_design,
 )
+from processing.dipoles._dipole import _field_direction, emi_response, mag_anomaly
 
 FIELD = (65.0, 2.0)
 

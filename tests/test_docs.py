@@ -17,11 +17,11 @@ PAGE = ROOT / "docs" / "conventions.md"
 POINTER = "docs/conventions.md"
 DIFFERS = "Where the code still differs"
 
-#: A cited definition: ``processing/dipole.py:emi_response`` or ``pkg/mod.py:Class.method``.
+#: A cited definition: ``processing/dipoles/_dipole.py:emi_response`` or ``pkg/mod.py:Cls.meth``.
 CITATION = re.compile(r"`((?:processing|cartgps_widgets)/[\w/]+\.py):([A-Za-z_][\w.]*)`")
 #: A cited module file, with or without a name after it.
 MODULE_FILE = re.compile(r"`((?:processing|cartgps_widgets)/[\w/]+\.py)(?::[\w.]*)?`")
-#: A dotted reference such as ``processing.orientation.mast_offset``.
+#: A dotted reference such as ``processing.positioning.mast_offset``.
 DOTTED = re.compile(r"`((?:processing|cartgps_widgets)(?:\.[A-Za-z_]\w*)+)`")
 
 #: What a docstring says when it restates the conventions (case-sensitive where marked).

@@ -7,7 +7,7 @@ import pyogrio
 import pytest
 
 from processing import OutputError, correct, write_geopackage
-from processing.export import FIXES_COLUMNS, GPKG_VERSION, read_provenance
+from processing.io import FIXES_COLUMNS, GPKG_VERSION, read_provenance
 
 
 def test_fixes_layer_round_trip(small_survey, tmp_path):

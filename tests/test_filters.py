@@ -5,7 +5,7 @@ import pytest
 from scipy import signal
 
 from processing import SurveyError
-from processing.filters import WINDOWS, curvature, linear_predictive, lowpass, window_taps
+from processing.positioning import WINDOWS, curvature, linear_predictive, lowpass, window_taps
 
 
 def brute_lowpass(x, k, window):

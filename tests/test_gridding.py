@@ -2,8 +2,7 @@ import numpy as np
 import pytest
 
 from processing import SurveyError
-from processing.gridding import GRID_METHODS, grid
-from processing.targets import pick
+from processing.anomalies import GRID_METHODS, grid, pick
 
 
 @pytest.fixture

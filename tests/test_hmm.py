@@ -1,4 +1,4 @@
-"""The sparse HMM algorithms (processing.hmm) against independent references.
+"""The sparse HMM algorithms (processing.motion._hmm) against independent references.
 
 * hmmlearn's Viterbi and forward-backward (C++ ``_hmmc``), fed our log-emissions through a
   ``BaseHMM`` subclass whose ``_compute_log_likelihood`` looks them up by observation index,
@@ -16,9 +16,9 @@ import numpy as np
 import pytest
 from hmmlearn.base import BaseHMM
 
-from processing import motion
 from processing.errors import SurveyError, ValueRangeError
-from processing.hmm import forward_backward, viterbi
+from processing.motion import _motion as motion
+from processing.motion import forward_backward, viterbi
 
 
 # --------------------------------------------------------------------------- references
@@ -162,7 +162,7 @@ def test_bad_model_input(args, error, match):
 
 NO_JIT_SCRIPT = """
 import json, numpy as np
-from processing.hmm import forward_backward, viterbi
+from processing.motion import forward_backward, viterbi
 rng = np.random.default_rng(3)
 ls, lt, le = rng.normal(size=4), rng.normal(size=(4, 4)), rng.normal(size=(9, 4))
 lt[0, 1] = -np.inf
@@ -192,6 +192,6 @@ def test_kernels_run_without_jit():
 
 
 def test_algorithms_stay_reachable_from_motion():
-    """viterbi and forward_backward moved to processing.hmm; the old path still works."""
+    """viterbi and forward_backward moved to processing.motion._hmm; the old path still works."""
     assert motion.viterbi is viterbi
     assert motion.forward_backward is forward_backward

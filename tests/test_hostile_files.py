@@ -305,7 +305,7 @@ def test_reading_or_writing_leaves_no_aux_xml(tmp_path, survey):
     import geopandas
     import rasterio
 
-    from processing.export import read_geopackage
+    from processing.io import read_geopackage
 
     out = tmp_path / "o.gpkg"
     result = run(*WRITES["process"](survey, tmp_path))

@@ -17,8 +17,8 @@ import pytest
 from processing import correct, read_survey, write_geopackage
 from processing.cli import main
 from processing.errors import ColumnError, SurveyError
-from processing.export import read_geopackage
-from processing.report import run_report
+from processing.io import read_geopackage
+from processing.workflow import run_report
 
 ROOT = Path(__file__).resolve().parents[1]
 EXAMPLE = ROOT / "example_surveys" / "realistic_survey.csv"

@@ -12,13 +12,13 @@ import papermill
 import pyogrio
 import pytest
 
-import processing.correction
+import processing.positioning._correction
 from processing import SurveyError, read_survey
+from processing.anomalies import grid
 from processing.cli import main
-from processing.correction import correct
-from processing.export import FIXES_COLUMNS
-from processing.gridding import grid
-from processing.pipeline import process_survey
+from processing.io import FIXES_COLUMNS
+from processing.positioning import correct
+from processing.workflow import process_survey
 
 
 def cart_survey(path, *, lines=4, per_line=100, step=0.05, line_spacing=0.5, seed=3):
@@ -54,7 +54,7 @@ def no_correction(monkeypatch):
     def refuse(*args, **kwargs):
         raise AssertionError("the correction ran before the options were checked")
 
-    monkeypatch.setattr(processing.correction, "correct", refuse)
+    monkeypatch.setattr(processing.positioning._correction, "correct", refuse)
 
 
 def refused(capsys, argv, out, *words):

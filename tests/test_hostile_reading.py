@@ -20,8 +20,7 @@ import shapely
 
 from processing import correct, write_geopackage
 from processing.errors import ColumnError, FormatError
-from processing.export import read_geopackage
-from processing.readers import read_survey
+from processing.io import read_geopackage, read_survey
 
 CARTGPS = [sys.executable, "-m", "processing.cli"]
 

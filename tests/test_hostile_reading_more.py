@@ -20,8 +20,7 @@ import pytest
 
 from processing import correct, write_geopackage
 from processing.errors import FormatError
-from processing.export import read_geopackage
-from processing.readers import read_survey
+from processing.io import read_geopackage, read_survey
 
 REPO = Path(__file__).resolve().parent.parent
 CARTGPS_EXE = Path(sys.executable).parent / "cartgps"

@@ -14,7 +14,7 @@ import pyproj
 import pytest
 
 from processing.cli import main
-from processing.readers import read_survey
+from processing.io import read_survey
 
 
 def lawnmower(n_lines=4, per_line=30, spacing=0.5, step=0.1):

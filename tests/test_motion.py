@@ -1,4 +1,4 @@
-"""The cart-motion HMM (processing.motion) against independent references.
+"""The cart-motion HMM (processing.motion._motion) against independent references.
 
 * hmmlearn's Viterbi and forward-backward on the cart model's own states, transitions
   and Gaussian emissions, so the fused on-the-fly emissions decode exactly the same model;
@@ -20,7 +20,7 @@ from conftest import REAL
 
 from processing.errors import SurveyError, TooFewFixesError, ValueRangeError
 from processing.motion import MOTION_KINDS, NO_FIX, CartMotionHMM
-from processing.simulate import realistic_survey
+from processing.simulation import realistic_survey
 
 EM31 = REAL / "geonics_em31_sea_ice" / "041118A.R31"
 ARTIFACTS = Path(__file__).resolve().parents[1] / "artifacts"
@@ -188,7 +188,7 @@ def test_bad_estimator_input():
 
 
 def test_real_em31_track():
-    from processing import readers
+    from processing.io import _readers as readers
 
     survey = readers.read_survey(EM31)
     east = survey.fixes["easting"].to_numpy()
@@ -269,8 +269,8 @@ def test_cart_model_matches_hmmlearn(sigma2):
 
 def test_tilt_aware_decoding_stops_mistaking_tilt_for_detours():
     """Report section 5: tilt bumps look like small detours; attitude resolves it."""
-    from processing.orientation import attitude_from_euler, mast_offset
-    from processing.simulate import realistic_survey
+    from processing.positioning import attitude_from_euler, mast_offset
+    from processing.simulation import realistic_survey
 
     sim = realistic_survey(sigma2=1e-6, seed=3, antenna_height=1.2, attitude=True, azimuth=25.0)
     data, truth = sim.data, sim.truth

@@ -11,7 +11,7 @@ import papermill
 import pytest
 
 from processing.errors import SurveyError
-from processing.report import REPORT_NOTEBOOK, run_report
+from processing.workflow import REPORT_NOTEBOOK, run_report
 
 ROOT = Path(__file__).resolve().parents[1]
 NOTEBOOKS = ROOT / "notebooks"  # the notebooks an analyst opens

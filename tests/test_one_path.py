@@ -1,7 +1,7 @@
 """One anomaly-fitting path: the Workbench panels and ``cartgps process`` give one answer.
 
 The panels (load, segment, filters, grid, fit) and
-:func:`processing.pipeline.process_survey` run on the example survey with the same
+:func:`processing.workflow.process_survey` run on the example survey with the same
 parameters; the EMI grid must agree to 1e-6 of its range and every fit to 1 cm.
 """
 
@@ -12,7 +12,7 @@ import pytest
 
 from cartgps_widgets.models import WorkbenchModel
 from processing import read_survey
-from processing.pipeline import process_survey
+from processing.workflow import process_survey
 
 ROOT = Path(__file__).resolve().parents[1]
 EXAMPLE = ROOT / "example_surveys" / "realistic_survey.csv"

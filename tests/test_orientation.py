@@ -1,4 +1,4 @@
-"""Tests of processing.orientation against independent references.
+"""Tests of processing.positioning._orientation against independent references.
 
 References used: the textbook direction-cosine matrix of the Z-Y-X (yaw-pitch-roll)
 sequence written out below, hand-worked cases, terrain normals from plane geometry,
@@ -13,7 +13,7 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from processing.errors import SurveyError, TooFewFixesError, ValueRangeError
-from processing.orientation import (
+from processing.positioning import (
     INTERPOLATIONS,
     OUTSIDE,
     WINDOWS,
@@ -295,7 +295,7 @@ def reference_smooth(att, taps_for):
 
 @pytest.mark.parametrize("window", WINDOWS)
 def test_smoothing_matches_rotation_mean_over_windows(window):
-    from processing.filters import window_taps
+    from processing.positioning import window_taps
 
     rng = np.random.default_rng(5)
     _, roll, pitch, heading = smooth_track_attitude(60, rate=2.0)
@@ -459,15 +459,16 @@ def test_lever_arm_rejects_bad_shapes():
         sensor_positions([0.0] * 2, [0.0] * 2, [0.0] * 2, att, [[0.0, 1.0]])
 
 
-def test_track_names_stay_reachable_from_orientation():
-    """The track frames moved to processing.track_frames; the old import path still works."""
-    from processing import orientation, track_frames
-    from processing.orientation import attitude_from_track, minimal_twist_frames
+def test_track_names_are_public_in_positioning_and_not_forwarded():
+    """The track frames are public through processing.positioning, and the attitude module no
+    longer forwards them (no module ``__getattr__``)."""
+    import processing.positioning as positioning
+    from processing.positioning import _orientation as orientation
+    from processing.positioning import _track_frames as track_frames
 
-    assert attitude_from_track is track_frames.attitude_from_track
-    assert minimal_twist_frames is track_frames.minimal_twist_frames
-    assert orientation.tangent_frames is track_frames.tangent_frames
-    assert orientation.pitch_from_track is track_frames.pitch_from_track
-    assert "tangent_frames" in dir(orientation)
-    with pytest.raises(AttributeError, match="no attribute 'frames_of_nothing'"):
-        _ = orientation.frames_of_nothing
+    assert positioning.attitude_from_track is track_frames.attitude_from_track
+    assert positioning.minimal_twist_frames is track_frames.minimal_twist_frames
+    assert positioning.tangent_frames is track_frames.tangent_frames
+    assert positioning.pitch_from_track is track_frames.pitch_from_track
+    assert not hasattr(orientation, "tangent_frames")
+    assert not hasattr(orientation, "__getattr__")

@@ -1,15 +1,13 @@
-"""Tests of processing.pipeline and processing.targets: picking, lobe merging, fits with
-uncertainties. benchmarks/bench_targets.py scores the fits on held-out surveys."""
+"""Tests of processing.workflow._pipeline and processing.anomalies._targets: picking, lobe merging,
+fits with uncertainties. benchmarks/bench_targets.py scores the fits on held-out surveys."""
 
 import numpy as np
 import pandas as pd
 
-from processing.dipole import mag_anomaly
-from processing.gridding import grid
-from processing.pipeline import process_survey
-from processing.sensors import BuriedTarget
-from processing.simulate import realistic_survey
-from processing.targets import background_level, merge_lobes, noise_level, pick
+from processing.anomalies import background_level, grid, merge_lobes, noise_level, pick
+from processing.dipoles import mag_anomaly
+from processing.simulation import BuriedTarget, realistic_survey
+from processing.workflow import process_survey
 
 FIELD = (65.0, 2.0)
 
@@ -184,7 +182,7 @@ def _partition(labels):
 
 
 def test_groups_are_the_brute_force_partition():
-    from processing.pipeline import _groups
+    from processing.workflow._pipeline import _groups
 
     rng = np.random.default_rng(4)
     for trial in range(40):
@@ -204,7 +202,7 @@ def test_groups_are_the_brute_force_partition():
 
 def _emi_fit(easting, northing, depth, m1):
     """A DipoleFit of an EMI target at the given position (m) and strength (mV·m⁶)."""
-    from processing.dipole_fit import DipoleFit
+    from processing.dipoles import DipoleFit
 
     parameters = dict(
         target_easting=easting,
@@ -232,7 +230,7 @@ def _emi_fit(easting, northing, depth, m1):
 
 
 def test_dedupe_keeps_the_stronger_of_two_close_fits_in_order():
-    from processing.pipeline import DEDUPE_DISTANCE, _dedupe
+    from processing.workflow._pipeline import DEDUPE_DISTANCE, _dedupe
 
     weak, strong = _emi_fit(10.0, 5.0, 0.5, 2.0), _emi_fit(10.2, 5.0, 0.5, 8.0)
     far = _emi_fit(12.0, 5.0, 0.5, 1.0)
@@ -244,7 +242,7 @@ def test_dedupe_keeps_the_stronger_of_two_close_fits_in_order():
 
 
 def test_dedupe_keeps_fits_farther_apart_than_its_distance():
-    from processing.pipeline import _dedupe
+    from processing.workflow._pipeline import _dedupe
 
     fits = [_emi_fit(0.0, 0.0, 0.5, 5.0), _emi_fit(0.4, 0.0, 0.5, 9.0)]
     assert _dedupe(fits, 0.4, distance=0.3) == fits
@@ -256,7 +254,7 @@ def test_dedupe_is_greedy_from_the_strongest():
     # A chain strong - middle - weak, 0.25 m steps: the middle is within 0.3 m of the
     # strong fit and goes; the weak one is 0.5 m from it, and the dropped middle
     # removes nothing, so it stays.
-    from processing.pipeline import _dedupe
+    from processing.workflow._pipeline import _dedupe
 
     strong, middle, weak = (_emi_fit(0.25 * k, 0.0, 0.5, m) for k, m in enumerate((9, 5, 2)))
     assert _dedupe([weak, middle, strong], 0.4, distance=0.3) == [weak, strong]

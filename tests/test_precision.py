@@ -7,7 +7,7 @@ coordinates lose their digits:
 * against independent references written here on locally centred data (a
   least-squares polynomial fit per window for the linear predictor, an explicit
   tap loop for the low-pass filters, a per-segment low-pass for ``hmm``);
-* translation equivariance of every method of :func:`processing.correction.correct`:
+* translation equivariance of every method of :func:`processing.positioning.correct`:
   moving the input by (+50 km, +100 km) moves every output fix by exactly that, and
   the same method run on the survey moved to a local origin near 0, then moved back,
   gives the same fixes (to 1 mm); and of the dipole fits and position searches, whose
@@ -23,13 +23,9 @@ import pytest
 from numpy.polynomial import polynomial
 from scipy.signal import windows as signal_windows
 
-from processing.correction import HMM_ORDERS, correct
-from processing.dipole import emi_response
-from processing.dipole_fit import fit_multi
-from processing.dipole_search import candidates, joint_positions
-from processing.filters import WINDOWS, linear_predictive, lowpass
-from processing.simulate import realistic_survey
-from processing.terrain import Terrain
+from processing.dipoles import candidates, emi_response, fit_multi, joint_positions
+from processing.positioning import HMM_ORDERS, WINDOWS, correct, linear_predictive, lowpass
+from processing.simulation import Terrain, realistic_survey
 
 UTM_ORIGIN = (400000.0, 4200000.0)
 SHIFT = (50000.0, 100000.0)

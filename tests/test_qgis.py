@@ -12,10 +12,9 @@ import pyogrio
 import pytest
 
 from processing import read_survey, write_geopackage
-from processing.export import VECTOR_LAYERS, read_geopackage
-from processing.gridding import NODATA
-from processing.sensors import BuriedTarget
-from processing.simulate import realistic_survey
+from processing.anomalies import NODATA
+from processing.io import VECTOR_LAYERS, read_geopackage
+from processing.simulation import BuriedTarget, realistic_survey
 
 CHECK = Path(__file__).resolve().parent / "qgis" / "check_geopackage.py"
 TARGETS = (

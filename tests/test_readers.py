@@ -1,4 +1,4 @@
-"""Tests for processing.readers: every format, the guarantees, the errors, the real files.
+"""Tests for processing.io._readers: every format, the guarantees, the errors, the real files.
 
 EM31 position agreement on ``041118A.R31`` (2703 readings, all with a fix; UTM 20N),
 measured when these tests were written:
@@ -27,7 +27,7 @@ from processing.errors import (
     TooFewFixesError,
     ValueRangeError,
 )
-from processing.readers import (
+from processing.io import (
     ALIASES,
     FORMATS,
     LOCAL_CRS_WKT,

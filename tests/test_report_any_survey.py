@@ -17,8 +17,8 @@ import pytest
 
 import processing
 from cartgps_widgets.models import DipolesModel, WorkbenchState
-from processing.channels import guess_channels
-from processing.report import AUTO, plan_report, run_report
+from processing.anomalies import guess_channels
+from processing.workflow import AUTO, plan_report, run_report
 from tests.test_notebooks import KERNEL, ensure_kernel
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -174,7 +174,7 @@ def test_report_minimum_parameters_without_channels(tmp_path):
     assert summary["fits"] == [] and summary["anomalies"] == 0
     assert set(summary["files"]["figures"]) == {"tracks.png", "segmentation.png"}
     assert summary["segments"]  # the motion is reported
-    back = processing.export.read_geopackage(out / "positions_only.gpkg")
+    back = processing.io.read_geopackage(out / "positions_only.gpkg")
     assert len(back.correction.easting) == len(pd.read_csv(survey))
     assert "positions and motion only" in html.read_text()
 

@@ -13,10 +13,8 @@ import pytest
 from processing import correct
 from processing.cli import main
 from processing.errors import ColumnError
-from processing.export import read_geopackage
-from processing.readers import ALIASES, read_survey
-from processing.simulate import realistic_survey
-from processing.terrain import Terrain
+from processing.io import ALIASES, read_geopackage, read_survey
+from processing.simulation import Terrain, realistic_survey
 
 CRS = "EPSG:32616"
 ORIGIN = (500000.0, 4400000.0)
@@ -167,7 +165,7 @@ def test_geographic_columns_in_logger_style(tmp_path, lat, lon):
 
 def test_alias_names_are_distinct_between_roles():
     """No name may be claimed by two roles, however it is written."""
-    from processing.readers import normalise_column_name
+    from processing.io import normalise_column_name
 
     owner = {}
     for role, aliases in ALIASES.items():
@@ -197,7 +195,7 @@ def test_alias_names_are_distinct_between_roles():
     ],
 )
 def test_normalised_names(name, key):
-    from processing.readers import normalise_column_name
+    from processing.io import normalise_column_name
 
     assert normalise_column_name(name) == key
 

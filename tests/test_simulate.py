@@ -1,4 +1,4 @@
-"""Tests of processing.simulate against independent geometry and statistics.
+"""Tests of processing.simulation._simulate against independent geometry and statistics.
 
 The ground, cart and mast model on its own is tested in ``test_terrain.py``.
 """
@@ -8,12 +8,13 @@ import pandas as pd
 import pytest
 
 from processing import Survey, SurveyError
-from processing.filters import curvature
-from processing.simulate import (
+from processing.positioning import curvature
+from processing.simulation import (
     DETOURS,
     IDEALIZED_PATHS,
     MOTION_KINDS,
     SIMULATIONS,
+    Terrain,
     gps_errors,
     idealized_curvature,
     idealized_path,
@@ -22,7 +23,6 @@ from processing.simulate import (
     realistic_survey,
     simulate,
 )
-from processing.terrain import Terrain
 
 FLAT = Terrain(grade_along=0.0, grade_across=0.0, undulation=0.0, bumps=())
 ARC_TURNS = {"arc-1/8": 1 / 8, "arc-1/4": 1 / 4, "arc-1/2": 1 / 2, "arc-3/4": 3 / 4, "circle": 1}

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from processing import SurveyError
-from processing.smoother import robust_rts_smooth, rts_smooth
+from processing.positioning import robust_rts_smooth, rts_smooth
 
 
 def batch_smooth(z, r, q, reset, p0_pos=1e6, p0_vel=1e2):
@@ -85,7 +85,7 @@ def test_bad_parameters_are_clear():
 
 def test_kernel_runs_as_plain_python():
     code = (
-        "import numpy as np; from processing.smoother import rts_smooth;"
+        "import numpy as np; from processing.positioning._smoother import rts_smooth;"
         "z=np.sin(np.arange(30)/5.0); print(float(rts_smooth(z, sigma=0.1, process=1e-3).sum()))"
     )
     env = dict(os.environ, NUMBA_DISABLE_JIT="1")

@@ -1,12 +1,12 @@
-"""Tests of processing.studies: the report's filter study (sections 4.2-4.3)."""
+"""Tests of processing.studies._studies: the report's filter study (sections 4.2-4.3)."""
 
 import numpy as np
 import pandas as pd
 import pytest
 
 from processing import SurveyError
-from processing.filters import curvature, lowpass
-from processing.simulate import gps_errors, idealized_curvature, idealized_path
+from processing.positioning import curvature, lowpass
+from processing.simulation import gps_errors, idealized_curvature, idealized_path
 from processing.studies import (
     CONSTANT_CURVATURE_PATHS,
     FilterTask,

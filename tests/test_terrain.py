@@ -1,10 +1,10 @@
-"""Tests of processing.terrain: the ground surface, cart attitude and mast offset."""
+"""Tests of processing.simulation._terrain: the ground surface, cart attitude and mast offset."""
 
 import numpy as np
 import pytest
 
-from processing import SurveyError, simulate
-from processing.terrain import (
+from processing import SurveyError
+from processing.simulation import (
     DEFAULT_BUMPS,
     Bump,
     Terrain,
@@ -12,6 +12,7 @@ from processing.terrain import (
     cart_attitude,
     terrain_upward,
 )
+from processing.simulation import _simulate as simulate
 
 FLAT = Terrain(grade_along=0.0, grade_across=0.0, undulation=0.0, bumps=())
 
@@ -82,7 +83,7 @@ def test_bad_cart_and_mast_parameters():
 
 
 def test_names_stay_reachable_from_simulate():
-    """The terrain model moved out of processing.simulate; the old import path still works."""
+    """The terrain model lives in processing.simulation._terrain; _simulate still imports it."""
     assert simulate.Terrain is Terrain
     assert simulate.cart_attitude is cart_attitude
     assert simulate.antenna_offset is antenna_offset

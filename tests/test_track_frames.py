@@ -1,4 +1,4 @@
-"""Tests of processing.track_frames against independent references.
+"""Tests of processing.positioning._track_frames against independent references.
 
 References used: the analytic rotation-minimising frame of a helix, the quaternion path
 length by traces, hand-worked ramps and plane geometry for the attitude from a track.
@@ -11,17 +11,15 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from processing.errors import SurveyError, TooFewFixesError, ValueRangeError
-from processing.orientation import (
+from processing.positioning import (
     attitude_from_euler,
+    attitude_from_track,
     euler_from_attitude,
     lever_arm_correction,
     mast_offset,
-    rotation_path_length,
-)
-from processing.track_frames import (
-    attitude_from_track,
     minimal_twist_frames,
     pitch_from_track,
+    rotation_path_length,
     tangent_frames,
 )
 

@@ -220,7 +220,7 @@ def test_export_contract(wb, tmp_path):
     e.layers = ["grids"]
     out = e.run()
     assert out.is_file() and e.written == str(out) and "wrote" in e.status
-    back = processing.export.read_geopackage(out)
+    back = processing.io.read_geopackage(out)
     assert back.correction.method == "lpf"
     with pytest.raises(SurveyError):
         e.run()  # exists, no overwrite
@@ -244,7 +244,7 @@ def test_get_state_is_the_report_parameters(wb):
 
 
 def test_report_parameters_match_the_notebook():
-    from processing.report import report_parameters
+    from processing.workflow import report_parameters
 
     assert set(report_parameters()) == REPORT_PARAMETERS
 

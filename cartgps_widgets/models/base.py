@@ -31,12 +31,12 @@ class WorkbenchState(HasTraits):
         The corrected positions the later steps use.
     motion : processing.motion.CartMotionHMM or None
         The fitted motion model of the segmentation step.
-    grids : dict of str to processing.gridding.Grid
+    grids : dict of str to processing.anomalies.Grid
         Gridded channels (background level removed), by channel name.
     anomalies : pandas.DataFrame or None
         Picked anomalies of the dipole step.
     fits : pandas.DataFrame or None
-        Dipole fits, one row per dipole (:func:`processing.pipeline.fits_table`).
+        Dipole fits, one row per dipole (:func:`processing.workflow.fits_table`).
     """
 
     survey = Any(None, allow_none=True)
@@ -94,7 +94,7 @@ class PanelModel(HasTraits):
     """Base of the panel models: parameters, status, error, progress and staleness.
 
     Subclasses list in ``parameters`` the traits that are parameters of
-    ``processing/notebooks/survey_report.ipynb`` (same names), and in ``depends_on`` the
+    ``processing/workflow/notebooks/survey_report.ipynb`` (same names), and in ``depends_on`` the
     :class:`WorkbenchState` entries whose change makes their result stale.
 
     Parameters
@@ -140,7 +140,7 @@ class PanelModel(HasTraits):
         dict
             Parameter name to value, exactly the names ``survey_report.ipynb``
             takes (a subset of them), so that
-            ``processing.report.run_report(**state)`` reproduces the panel.
+            ``processing.workflow.run_report(**state)`` reproduces the panel.
         """
         return {name: getattr(self, name) for name in self.parameters}
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 from traitlets import Any, Dict, Float, Int, Unicode
 
-from processing.channels import guess_channels
+from processing.anomalies import guess_channels
 from processing.errors import SurveyError
 
 from .base import PanelModel
@@ -17,10 +17,10 @@ ALL = -1
 
 
 class DipolesModel(PanelModel):
-    """Pick anomalies and fit dipoles with :func:`processing.pipeline.fit_anomalies`.
+    """Pick anomalies and fit dipoles with :func:`processing.workflow.fit_anomalies`.
 
-    The step of :func:`processing.pipeline.process_survey`, on the grids the
-    gridding panel made: picks by :func:`processing.pipeline.pick_anomalies` on the
+    The step of :func:`processing.workflow.process_survey`, on the grids the
+    gridding panel made: picks by :func:`processing.workflow.pick_anomalies` on the
     level-removed grid, then the pipeline's grouped, weighted, backfitted joint fits
     with their residual rounds, dedupe and close-fit refit. The panel holds no
     science of its own: with the same parameters it gives the report's fits. Fitting
@@ -40,7 +40,7 @@ class DipolesModel(PanelModel):
     anomalies : pandas.DataFrame or None
         The picks: ``kind``, ``channel``, ``anomaly_id``, ``easting``, ``northing``, ``value``.
     fits : pandas.DataFrame or None
-        One row per fitted dipole (:func:`processing.pipeline.fits_table`).
+        One row per fitted dipole (:func:`processing.workflow.fits_table`).
     windows : dict
         Per fitted anomaly row: ``(easting, northing, data, model)`` of its window.
 
@@ -83,7 +83,7 @@ class DipolesModel(PanelModel):
         survey = self.shared.survey
         if survey is None:
             return
-        # the report's guess (processing.channels), so a panel and the report choose alike
+        # the report's guess (processing.anomalies), so a panel and the report choose alike
         channels = [str(c) for c in survey.channels]
         if self.emi_channel not in channels:
             self.emi_channel = guess_channels(channels).emi or ""
@@ -132,7 +132,7 @@ class DipolesModel(PanelModel):
         """
         import pandas as pd
 
-        from processing.pipeline import levelled_readings, pick_anomalies
+        from processing.workflow import levelled_readings, pick_anomalies
 
         with self.task("picking anomalies"):
             survey = self.shared.require_survey()
@@ -155,8 +155,8 @@ class DipolesModel(PanelModel):
         return self.anomalies
 
     def _fit_channel(self, kind, channel, height, survey, correction, progress):
-        """:func:`processing.pipeline.fit_anomalies` of one channel with this panel's values."""
-        from processing.pipeline import fit_anomalies, levelled_readings
+        """:func:`processing.workflow.fit_anomalies` of one channel with this panel's values."""
+        from processing.workflow import fit_anomalies, levelled_readings
 
         east, north = correction.easting, correction.northing
         clean, noise = levelled_readings(survey, east, north, channel)
@@ -202,7 +202,7 @@ class DipolesModel(PanelModel):
         """
         import pandas as pd
 
-        from processing.pipeline import fits_table
+        from processing.workflow import fits_table
 
         if self.anomalies is None:
             self.find()

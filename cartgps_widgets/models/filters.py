@@ -67,7 +67,7 @@ class FiltersModel(PanelModel):
     Traits
     ------
     methods : list of str
-        Methods to compare (from :data:`processing.correction.METHODS`).
+        Methods to compare (from :data:`processing.positioning.METHODS`).
     method : str
         The method whose result the later steps use (``shared.correction``).
     antenna_height : float or None
@@ -105,7 +105,7 @@ class FiltersModel(PanelModel):
 
     @observe("method")
     def _check_method(self, change):
-        from processing.correction import METHODS
+        from processing.positioning import METHODS
 
         if change["new"] not in METHODS:
             self.method = change["old"]

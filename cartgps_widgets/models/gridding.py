@@ -13,10 +13,10 @@ __all__ = ["GriddingModel"]
 
 
 class GriddingModel(PanelModel):
-    """Grid a channel as :func:`processing.pipeline.process_survey` does.
+    """Grid a channel as :func:`processing.workflow.process_survey` does.
 
-    The readings are levelled by :func:`processing.pipeline.levelled_readings` and
-    gridded by :func:`processing.pipeline.grid_channel`, so with the same settings
+    The readings are levelled by :func:`processing.workflow.levelled_readings` and
+    gridded by :func:`processing.workflow.grid_channel`, so with the same settings
     the grid is the one the report picks and fits on.
 
     Traits
@@ -28,11 +28,11 @@ class GriddingModel(PanelModel):
     spacing : float
         Cell size (m).
     method : str
-        Interpolation (:data:`processing.gridding.GRID_METHODS`).
+        Interpolation (:data:`processing.anomalies.GRID_METHODS`).
     max_distance : float or None
         Mask cells farther than this (m) from every datum; None masks only
         outside the data's hull.
-    grid : processing.gridding.Grid or None
+    grid : processing.anomalies.Grid or None
         The last grid made (also ``shared.grids[channel]``).
 
     Examples
@@ -69,7 +69,7 @@ class GriddingModel(PanelModel):
 
     @observe("method")
     def _check_method(self, change):
-        from processing.gridding import GRID_METHODS
+        from processing.anomalies import GRID_METHODS
 
         if change["new"] not in GRID_METHODS:
             self.method = change["old"]
@@ -79,7 +79,7 @@ class GriddingModel(PanelModel):
 
     def grid_channel(self, channel):
         """Grid ``channel`` with this panel's settings into ``shared.grids``; return the grid."""
-        from processing.pipeline import grid_channel, levelled_readings
+        from processing.workflow import grid_channel, levelled_readings
 
         survey = self.shared.require_survey()
         correction = self.shared.require_correction()
@@ -103,7 +103,7 @@ class GriddingModel(PanelModel):
 
         Returns
         -------
-        processing.gridding.Grid
+        processing.anomalies.Grid
         """
         with self.task(f"gridding {self.channel}"):
             if not self.channel:

@@ -38,7 +38,7 @@ class WorkbenchModel:
     Parameters
     ----------
     **params
-        Report parameters (those of ``processing/notebooks/survey_report.ipynb``), each
+        Report parameters (those of ``processing/workflow/notebooks/survey_report.ipynb``), each
         given to the panel that owns it.
 
     Examples

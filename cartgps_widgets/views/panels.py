@@ -184,7 +184,7 @@ class FiltersView(PanelView):
     """Methods to compare side by side, errors against the truth, and the method to use."""
 
     def __init__(self, model, **kwargs):
-        from processing.correction import METHODS
+        from processing.positioning import METHODS
 
         super().__init__(model, **kwargs)
         self.methods = w.SelectMultiple(
@@ -235,7 +235,7 @@ class GriddingView(PanelView):
     """Channel, spacing, method and mask distance; the grid as an image."""
 
     def __init__(self, model, **kwargs):
-        from processing.gridding import GRID_METHODS
+        from processing.anomalies import GRID_METHODS
 
         super().__init__(model, **kwargs)
         self.channel = w.Dropdown(description="channel", options=self._options(model.channels))

@@ -44,7 +44,7 @@ class Workbench:
     survey_path : str or Path, optional
         A survey to load at once (errors appear in the loader panel).
     **params
-        Report parameters (as ``processing/notebooks/survey_report.ipynb`` takes them:
+        Report parameters (as ``processing/workflow/notebooks/survey_report.ipynb`` takes them:
         ``crs``, ``method``, ``antenna_height``, ``spacing``, ``emi_channel``, ...),
         each given to the panel that owns it.
 

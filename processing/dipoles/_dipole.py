@@ -1,0 +1,687 @@
+"""Dipole forward models and analytic Jacobians for EMI and magnetic data.
+
+Two sensor models from the report (section 2.4):
+
+- **EMI (EM61)**: the response of a target with polarisability tensor
+  ``M = m1 I + (m2 - m1) a aᵀ`` (the report's ``m = [m1, m1, m2]``) seen by a
+  vertical transmitter/receiver coil pair, ``V = hᵀ M h`` with
+  ``h = (3 r̂ (r̂·ẑ) - ẑ) / |r|³`` and ``r`` from the target to the sensor.
+  ``V`` is in the instrument's unit (mV); ``m1`` and ``m2`` carry mV·m⁶.
+- **Magnetometer**: the total-field anomaly (nT) of a point dipole with moment
+  (east, north, up) in A·m², projected on the direction of the Earth's field.
+
+Conventions (axes, depth, angles, units): ``docs/conventions.md``. The target axis
+here is still the report's ``a = (sin θ cos φ, sin θ sin φ, cos θ)``, θ from the
+upward vertical and φ counter-clockwise from east; that page maps it to
+``axis_inclination`` and ``axis_azimuth``.
+
+The public functions are thin validating wrappers around pure numba kernels;
+the kernels also run with ``NUMBA_DISABLE_JIT=1``.
+
+The fits (:class:`DipoleFit`, :func:`fit_emi`, :func:`fit_mag`, :func:`fit_multi`,
+:func:`remove_background`, ...) live in :mod:`processing.dipoles._dipole_fit`; both
+are public through :mod:`processing.dipoles`.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import jit, prange
+
+from ..errors import ColumnError, ValueRangeError
+
+__all__ = [
+    "EMI_PARAMETERS",
+    "MAG_PARAMETERS",
+    "emi_jacobian",
+    "emi_response",
+    "mag_anomaly",
+    "mag_anomaly_induced",
+    "mag_jacobian",
+]
+
+#: Parameters of one EMI dipole, in the order of Jacobian columns and covariances.
+EMI_PARAMETERS = (
+    "target_easting",
+    "target_northing",
+    "depth",
+    "m1",
+    "m2",
+    "inclination",
+    "azimuth",
+)
+#: Parameters of one magnetic dipole, in the order of Jacobian columns and covariances.
+MAG_PARAMETERS = (
+    "target_easting",
+    "target_northing",
+    "depth",
+    "moment_e",
+    "moment_n",
+    "moment_u",
+)
+#: Valid range (degrees) of a target axis inclination from the upward vertical.
+INCLINATION_RANGE = (0.0, 180.0)
+#: Valid range (degrees) of a target azimuth, counter-clockwise from east.
+AZIMUTH_RANGE = (-360.0, 360.0)
+#: Valid range (degrees) of the Earth's field inclination, positive downward.
+FIELD_INCLINATION_RANGE = (-90.0, 90.0)
+#: Valid range (degrees) of the Earth's field declination, clockwise from north.
+FIELD_DECLINATION_RANGE = (-360.0, 360.0)
+
+#: μ0/4π in T·m/A: the kernels work in SI.
+_MU0_4PI = 1e-7
+#: The one conversion at the output, T -> nT, folded into the last multiplication.
+_NT_PER_TESLA = 1e9
+#: Below this many points the serial kernels win over thread start-up.
+_PARALLEL_THRESHOLD = 20_000
+_NAMES = {"emi": EMI_PARAMETERS, "mag": MAG_PARAMETERS}
+
+
+# --------------------------------------------------------------------------------------
+# Kernels: plain loops over sensors, one target, SI units, radians. Each also runs as
+# plain Python under NUMBA_DISABLE_JIT=1 (prange is then range).
+# --------------------------------------------------------------------------------------
+
+
+def _emi_forward_kernel(easting, northing, upward, te, tn, tu, m1, m2, ax, ay, az, out):
+    """EMI response hᵀMh at every sensor into ``out``; returns the count of non-finite values."""
+    bad = 0
+    dm = m2 - m1
+    for i in prange(easting.size):
+        re = easting[i] - te
+        rn = northing[i] - tn
+        ru = upward[i] - tu
+        inv_r2 = 1.0 / (re * re + rn * rn + ru * ru)
+        inv_r3 = inv_r2 * math.sqrt(inv_r2)
+        c = 3.0 * ru * inv_r2
+        he = c * re * inv_r3
+        hn = c * rn * inv_r3
+        hu = (c * ru - 1.0) * inv_r3
+        ah = ax * he + ay * hn + az * hu
+        value = m1 * (he * he + hn * hn + hu * hu) + dm * ah * ah
+        out[i] = value
+        if not math.isfinite(value):
+            bad += 1
+    return bad
+
+
+def _mag_forward_kernel(easting, northing, upward, te, tn, tu, me, mn, mu, fe, fn, fu, out):
+    """Total-field anomaly (nT) at every sensor into ``out``; returns the non-finite count.
+
+    One fused pass: the field is projected on the main-field direction while the
+    distance terms are in registers, instead of storing three components and
+    projecting them afterwards.
+    """
+    bad = 0
+    mf = me * fe + mn * fn + mu * fu
+    for i in prange(easting.size):
+        re = easting[i] - te
+        rn = northing[i] - tn
+        ru = upward[i] - tu
+        inv_r2 = 1.0 / (re * re + rn * rn + ru * ru)
+        inv_r3 = inv_r2 * math.sqrt(inv_r2)
+        mr = me * re + mn * rn + mu * ru
+        fr = fe * re + fn * rn + fu * ru
+        tesla = _MU0_4PI * inv_r3 * (3.0 * mr * fr * inv_r2 - mf)
+        value = tesla * _NT_PER_TESLA
+        out[i] = value
+        if not math.isfinite(value):
+            bad += 1
+    return bad
+
+
+def _emi_jacobian_kernel(easting, northing, upward, params, value, jac, column):
+    """Add one EMI dipole's response to ``value`` and write its 7 Jacobian columns.
+
+    ``params`` is (target_easting, target_northing, depth, m1, m2, θ, φ) with the
+    angles in radians; the columns go to ``jac[:, column:column + 7]``.
+    """
+    te, tn, depth, m1, m2, theta, phi = (
+        params[0],
+        params[1],
+        params[2],
+        params[3],
+        params[4],
+        params[5],
+        params[6],
+    )
+    st, ct = math.sin(theta), math.cos(theta)
+    sp, cp = math.sin(phi), math.cos(phi)
+    ax, ay, az = st * cp, st * sp, ct
+    # da/dθ and da/dφ
+    tx, ty, tz = ct * cp, ct * sp, -st
+    px, py = -st * sp, st * cp
+    dm = m2 - m1
+    for i in range(easting.size):
+        re = easting[i] - te
+        rn = northing[i] - tn
+        ru = upward[i] + depth
+        inv_r2 = 1.0 / (re * re + rn * rn + ru * ru)
+        inv_r3 = inv_r2 * math.sqrt(inv_r2)
+        inv_r5 = inv_r3 * inv_r2
+        inv_r7 = inv_r5 * inv_r2
+        c = 3.0 * ru * inv_r2
+        he = c * re * inv_r3
+        hn = c * rn * inv_r3
+        hu = (c * ru - 1.0) * inv_r3
+        hh = he * he + hn * hn + hu * hu
+        ah = ax * he + ay * hn + az * hu
+        value[i] += m1 * hh + dm * ah * ah
+        # dV/dr = 2 (Mh)ᵀ dh/dr with g = Mh
+        ge = m1 * he + dm * ah * ax
+        gn = m1 * hn + dm * ah * ay
+        gu = m1 * hu + dm * ah * az
+        gr = ge * re + gn * rn + gu * ru
+        common = 15.0 * gr * ru * inv_r7
+        d_re = 2.0 * (3.0 * (ge * ru + gu * re) * inv_r5 - common * re)
+        d_rn = 2.0 * (3.0 * (gn * ru + gu * rn) * inv_r5 - common * rn)
+        d_ru = 2.0 * (3.0 * (2.0 * gu * ru + gr) * inv_r5 - common * ru)
+        # r = sensor - target, target upward = -depth
+        jac[i, column] = -d_re
+        jac[i, column + 1] = -d_rn
+        jac[i, column + 2] = d_ru
+        jac[i, column + 3] = hh - ah * ah
+        jac[i, column + 4] = ah * ah
+        jac[i, column + 5] = 2.0 * dm * ah * (tx * he + ty * hn + tz * hu)
+        jac[i, column + 6] = 2.0 * dm * ah * (px * he + py * hn)
+
+
+def _mag_jacobian_kernel(easting, northing, upward, params, direction, value, jac, column):
+    """Add one magnetic dipole's anomaly (nT) to ``value`` and write its 6 Jacobian columns.
+
+    ``params`` is (target_easting, target_northing, depth, moment_e, moment_n,
+    moment_u); ``direction`` is the unit vector of the main field (east, north, up).
+    """
+    te, tn, depth = params[0], params[1], params[2]
+    me, mn, mu = params[3], params[4], params[5]
+    fe, fn, fu = direction[0], direction[1], direction[2]
+    mf = me * fe + mn * fn + mu * fu
+    scale = _MU0_4PI * _NT_PER_TESLA
+    for i in range(easting.size):
+        re = easting[i] - te
+        rn = northing[i] - tn
+        ru = upward[i] + depth
+        inv_r2 = 1.0 / (re * re + rn * rn + ru * ru)
+        inv_r3 = inv_r2 * math.sqrt(inv_r2)
+        inv_r5 = inv_r3 * inv_r2
+        mr = me * re + mn * rn + mu * ru
+        fr = fe * re + fn * rn + fu * ru
+        value[i] += scale * (3.0 * mr * fr * inv_r5 - mf * inv_r3)
+        common = 15.0 * mr * fr * inv_r5 * inv_r2 - 3.0 * mf * inv_r5
+        d_re = scale * (3.0 * (me * fr + fe * mr) * inv_r5 - common * re)
+        d_rn = scale * (3.0 * (mn * fr + fn * mr) * inv_r5 - common * rn)
+        d_ru = scale * (3.0 * (mu * fr + fu * mr) * inv_r5 - common * ru)
+        jac[i, column] = -d_re
+        jac[i, column + 1] = -d_rn
+        jac[i, column + 2] = d_ru
+        # linear in the moment: the field kernel projected on the main field
+        jac[i, column + 3] = scale * (3.0 * fr * re * inv_r5 - fe * inv_r3)
+        jac[i, column + 4] = scale * (3.0 * fr * rn * inv_r5 - fn * inv_r3)
+        jac[i, column + 5] = scale * (3.0 * fr * ru * inv_r5 - fu * inv_r3)
+
+
+_emi_forward_serial = jit(nopython=True, error_model="numpy", cache=True)(_emi_forward_kernel)
+_emi_forward_parallel = jit(nopython=True, parallel=True, error_model="numpy", cache=True)(
+    _emi_forward_kernel
+)
+_mag_forward_serial = jit(nopython=True, error_model="numpy", cache=True)(_mag_forward_kernel)
+_mag_forward_parallel = jit(nopython=True, parallel=True, error_model="numpy", cache=True)(
+    _mag_forward_kernel
+)
+# Fits work on patches of a few hundred points: serial kernels, no thread start-up.
+_emi_jacobian_jit = jit(nopython=True, error_model="numpy", cache=True)(_emi_jacobian_kernel)
+_mag_jacobian_jit = jit(nopython=True, error_model="numpy", cache=True)(_mag_jacobian_kernel)
+
+
+# --------------------------------------------------------------------------------------
+# Validation
+# --------------------------------------------------------------------------------------
+
+
+def _sensors(easting, northing, upward):
+    """Broadcast the sensor coordinates to one shape; return (shape, three 1-D float arrays)."""
+    arrays = []
+    for name, values in (("easting", easting), ("northing", northing), ("upward", upward)):
+        try:
+            arrays.append(np.asarray(values, dtype=np.float64))
+        except (TypeError, ValueError) as error:
+            raise ColumnError(
+                f"{name} must be numbers (m), got {type(values).__name__}: {error}",
+                column=name,
+                fix="pass numeric arrays or scalars in metres",
+            ) from None
+    try:
+        shape = np.broadcast_shapes(*(a.shape for a in arrays))
+    except ValueError:
+        raise ColumnError(
+            "easting, northing and upward must broadcast to one shape, got shapes "
+            + ", ".join(str(a.shape) for a in arrays),
+            fix="pass arrays of the same shape (upward may be a scalar)",
+        ) from None
+    # ravel() keeps a view of contiguous input and copies broadcast or strided input,
+    # so the kernels always see writeable C-contiguous 1-D float64 arrays.
+    flat = tuple(
+        a.ravel() if a.shape == shape else np.broadcast_to(a, shape).ravel() for a in arrays
+    )
+    return shape, flat
+
+
+def _check_finite_arrays(arrays, names):
+    """Raise on the first non-finite coordinate (only called after a kernel found one)."""
+    for name, values in zip(names, arrays, strict=True):
+        bad = np.flatnonzero(~np.isfinite(values))
+        if bad.size:
+            raise ValueRangeError(
+                f"{name} of sensor {bad[0]} (0-based) is {values[bad[0]]}; "
+                f"{bad.size} sensor(s) have a non-finite {name}",
+                column=name,
+                fix="drop the rows without a position before modelling",
+            )
+
+
+def _number(name, value, *, low=None, high=None, low_open=False, unit="", fix=None):
+    """A finite float within [low, high] (``low_open`` excludes ``low``)."""
+    try:
+        number = float(value)
+    except (TypeError, ValueError):
+        raise ValueRangeError(
+            f"{name} must be a number{unit}, got {value!r}", fix=fix or f"pass {name} as a float"
+        ) from None
+    if not math.isfinite(number):
+        raise ValueRangeError(
+            f"{name} must be finite, got {number}", fix=fix or f"pass a finite {name}"
+        )
+    below = low is not None and (number <= low if low_open else number < low)
+    above = high is not None and number > high
+    if below or above:
+        left = "(" if low_open else "["
+        interval = f"{left}{'-inf' if low is None else low}, {'inf' if high is None else high}]"
+        raise ValueRangeError(
+            f"{name} must lie in {interval}{unit}, got {number}",
+            fix=fix or f"pass {name} within {interval}",
+        )
+    return number
+
+
+def _depth(value):
+    return _number(
+        "depth",
+        value,
+        low=0.0,
+        low_open=True,
+        unit=" m",
+        fix="give the depth below upward = 0 in metres, positive downward",
+    )
+
+
+def _axis(inclination, azimuth):
+    theta = math.radians(_number("inclination", inclination, low=0.0, high=180.0, unit=" deg"))
+    phi = math.radians(_number("azimuth", azimuth, low=-360.0, high=360.0, unit=" deg"))
+    return (math.sin(theta) * math.cos(phi), math.sin(theta) * math.sin(phi), math.cos(theta))
+
+
+def _field_direction(field_inclination, field_declination):
+    """Unit vector (east, north, up) of the main field; inclination positive downward."""
+    inc = math.radians(
+        _number("field_inclination", field_inclination, low=-90.0, high=90.0, unit=" deg")
+    )
+    dec = math.radians(
+        _number("field_declination", field_declination, low=-360.0, high=360.0, unit=" deg")
+    )
+    return np.array([math.cos(inc) * math.sin(dec), math.cos(inc) * math.cos(dec), -math.sin(inc)])
+
+
+def _option(name, value, valid):
+    if value not in valid:
+        raise ValueRangeError(
+            f"{name} must be one of {', '.join(map(repr, valid))}, got {value!r}",
+            fix=f"pass {name}={valid[0]!r} or another listed value",
+        )
+    return value
+
+
+def _run_forward(serial, parallel, flat, args, shape):
+    """Run a forward kernel (parallel on large inputs) and raise on non-finite output."""
+    out = np.empty(flat[0].size)
+    kernel = parallel if flat[0].size >= _PARALLEL_THRESHOLD else serial
+    bad = kernel(*flat, *args, out)
+    if bad:
+        _check_finite_arrays(flat, ("easting", "northing", "upward"))
+        raise ValueRangeError(
+            f"{bad} sensor(s) sit exactly on the target, where a dipole field is singular",
+            fix="check depth and the sensor heights (upward)",
+        )
+    return out.reshape(shape)
+
+
+# --------------------------------------------------------------------------------------
+# Forward models
+# --------------------------------------------------------------------------------------
+
+
+def emi_response(
+    easting,
+    northing,
+    upward,
+    *,
+    target_easting,
+    target_northing,
+    depth,
+    m1,
+    m2,
+    inclination,
+    azimuth,
+):
+    """EM61-style response of a dipole target, ``hᵀ M h``.
+
+    Parameters
+    ----------
+    easting, northing, upward : array_like
+        Sensor coordinates (m); broadcast against each other.
+    target_easting, target_northing : float
+        Horizontal position of the target (m).
+    depth : float
+        Depth of the target below ``upward = 0`` (m, > 0); the target sits at
+        ``upward = -depth``.
+    m1, m2 : float
+        Transverse and axial polarisabilities (instrument unit · m⁶, e.g. mV·m⁶);
+        the report's ``m = [m1, m1, m2]``.
+    inclination : float
+        Angle of the target axis from the upward vertical (degrees, 0 to 180).
+    azimuth : float
+        Azimuth of the target axis counter-clockwise from east (degrees).
+
+    Returns
+    -------
+    response : ndarray
+        Response at every sensor, shaped like the broadcast coordinates, in the
+        unit of ``m1`` and ``m2`` divided by m⁶ (mV).
+
+    Examples
+    --------
+    A vertical target 1 m below the sensor: ``h = 2ẑ``, so ``hᵀMh = 4 m``.
+
+    >>> float(emi_response(0.0, 0.0, 0.0, target_easting=0.0, target_northing=0.0,
+    ...                    depth=1.0, m1=5.0, m2=5.0, inclination=0.0, azimuth=0.0))
+    20.0
+    """
+    shape, flat = _sensors(easting, northing, upward)
+    ax, ay, az = _axis(inclination, azimuth)
+    args = (
+        _number("target_easting", target_easting, unit=" m"),
+        _number("target_northing", target_northing, unit=" m"),
+        -_depth(depth),
+        _number("m1", m1),
+        _number("m2", m2),
+        ax,
+        ay,
+        az,
+    )
+    return _run_forward(_emi_forward_serial, _emi_forward_parallel, flat, args, shape)
+
+
+def mag_anomaly(
+    easting,
+    northing,
+    upward,
+    *,
+    target_easting,
+    target_northing,
+    depth,
+    moment,
+    field_inclination,
+    field_declination,
+):
+    """Total-field anomaly of a point magnetic dipole.
+
+    The dipole's field is projected on the main-field direction
+    ``(cos I sin D, cos I cos D, -sin I)`` (east, north, up), which is the
+    anomaly a total-field magnetometer measures when the anomaly is small
+    next to the main field.
+
+    Parameters
+    ----------
+    easting, northing, upward : array_like
+        Sensor coordinates (m); broadcast against each other.
+    target_easting, target_northing : float
+        Horizontal position of the dipole (m).
+    depth : float
+        Depth below ``upward = 0`` (m, > 0).
+    moment : sequence of 3 floats
+        Magnetic moment (east, north, up) in A·m².
+    field_inclination : float
+        Inclination of the Earth's field (degrees, positive downward, -90 to 90).
+    field_declination : float
+        Declination of the Earth's field (degrees, clockwise from north).
+
+    Returns
+    -------
+    anomaly : ndarray
+        Total-field anomaly (nT), shaped like the broadcast coordinates.
+
+    Examples
+    --------
+    At the pole, 1 m above a 1 A·m² dipole pointing down the field:
+    ``2 μ0/4π m / d³ = 200 nT``.
+
+    >>> round(float(mag_anomaly(0.0, 0.0, 0.0, target_easting=0.0, target_northing=0.0,
+    ...       depth=1.0, moment=(0.0, 0.0, -1.0), field_inclination=90.0,
+    ...       field_declination=0.0)), 9)
+    200.0
+    """
+    shape, flat = _sensors(easting, northing, upward)
+    moment = np.asarray(moment, dtype=np.float64)
+    if moment.shape != (3,) or not np.all(np.isfinite(moment)):
+        raise ValueRangeError(
+            f"moment must be 3 finite numbers (east, north, up) in A·m², got {moment.tolist()}",
+            fix="pass moment=(moment_e, moment_n, moment_u)",
+        )
+    fe, fn, fu = _field_direction(field_inclination, field_declination)
+    args = (
+        _number("target_easting", target_easting, unit=" m"),
+        _number("target_northing", target_northing, unit=" m"),
+        -_depth(depth),
+        moment[0],
+        moment[1],
+        moment[2],
+        fe,
+        fn,
+        fu,
+    )
+    return _run_forward(_mag_forward_serial, _mag_forward_parallel, flat, args, shape)
+
+
+def mag_anomaly_induced(
+    easting,
+    northing,
+    upward,
+    *,
+    target_easting,
+    target_northing,
+    depth,
+    inclination,
+    azimuth,
+    amplitude,
+    field_inclination,
+    field_declination,
+):
+    """Total-field anomaly of a dipole along a target axis: the report's (θ, φ, d) form.
+
+    The moment is ``amplitude · a`` with ``a = (sin θ cos φ, sin θ sin φ, cos θ)``,
+    the same axis as :func:`emi_response`. The amplitude enters linearly, so the
+    fits solve it (and the moment) by linear least squares.
+
+    Parameters
+    ----------
+    easting, northing, upward : array_like
+        Sensor coordinates (m).
+    target_easting, target_northing, depth : float
+        Target position (m); ``depth`` > 0 below ``upward = 0``.
+    inclination, azimuth : float
+        Moment direction (degrees): from the upward vertical, and counter-clockwise
+        from east.
+    amplitude : float
+        Moment magnitude (A·m²); negative reverses the direction.
+    field_inclination, field_declination : float
+        Earth's field direction (degrees), as in :func:`mag_anomaly`.
+
+    Returns
+    -------
+    anomaly : ndarray
+        Total-field anomaly (nT).
+
+    Examples
+    --------
+    >>> round(float(mag_anomaly_induced(0.0, 0.0, 0.0, target_easting=0.0,
+    ...       target_northing=0.0, depth=1.0, inclination=180.0, azimuth=0.0,
+    ...       amplitude=1.0, field_inclination=90.0, field_declination=0.0)), 9)
+    200.0
+    """
+    axis = _axis(inclination, azimuth)
+    amplitude = _number("amplitude", amplitude, unit=" A·m²")
+    return mag_anomaly(
+        easting,
+        northing,
+        upward,
+        target_easting=target_easting,
+        target_northing=target_northing,
+        depth=depth,
+        moment=tuple(amplitude * c for c in axis),
+        field_inclination=field_inclination,
+        field_declination=field_declination,
+    )
+
+
+# --------------------------------------------------------------------------------------
+# Jacobians
+# --------------------------------------------------------------------------------------
+
+
+def _jacobian(kind, flat, shape, params, direction=None):
+    n = flat[0].size
+    size = len(_NAMES[kind])
+    value = np.zeros(n)
+    jac = np.empty((n, size))
+    if kind == "emi":
+        _emi_jacobian_jit(*flat, params, value, jac, 0)
+    else:
+        _mag_jacobian_jit(*flat, params, direction, value, jac, 0)
+    if not np.all(np.isfinite(value)):
+        _check_finite_arrays(flat, ("easting", "northing", "upward"))
+        raise ValueRangeError(
+            "a sensor sits exactly on the target, where a dipole field is singular",
+            fix="check depth and the sensor heights (upward)",
+        )
+    return value.reshape(shape), jac.reshape(*shape, size)
+
+
+def emi_jacobian(
+    easting,
+    northing,
+    upward,
+    *,
+    target_easting,
+    target_northing,
+    depth,
+    m1,
+    m2,
+    inclination,
+    azimuth,
+):
+    """Analytic Jacobian of :func:`emi_response` with respect to its seven parameters.
+
+    Parameters
+    ----------
+    easting, northing, upward : array_like
+        Sensor coordinates (m).
+    target_easting, target_northing, depth, m1, m2, inclination, azimuth
+        As in :func:`emi_response` (angles in degrees).
+
+    Returns
+    -------
+    response : ndarray
+        The response (mV), shaped like the broadcast coordinates.
+    jacobian : ndarray
+        Shape ``coordinates.shape + (7,)``; the last axis follows
+        :data:`EMI_PARAMETERS`. Units: mV/m for the position and depth columns,
+        1/m⁶ for ``m1`` and ``m2``, and mV per **radian** for the two angles
+        (divide by 180/π for per degree).
+
+    Examples
+    --------
+    >>> value, jac = emi_jacobian([0.0, 0.5], 0.0, 0.4, target_easting=0.0,
+    ...     target_northing=0.0, depth=0.5, m1=1.0, m2=4.0, inclination=90.0, azimuth=0.0)
+    >>> jac.shape
+    (2, 7)
+    """
+    shape, flat = _sensors(easting, northing, upward)
+    _axis(inclination, azimuth)
+    params = np.array(
+        [
+            _number("target_easting", target_easting, unit=" m"),
+            _number("target_northing", target_northing, unit=" m"),
+            _depth(depth),
+            _number("m1", m1),
+            _number("m2", m2),
+            math.radians(inclination),
+            math.radians(azimuth),
+        ]
+    )
+    return _jacobian("emi", flat, shape, params)
+
+
+def mag_jacobian(
+    easting,
+    northing,
+    upward,
+    *,
+    target_easting,
+    target_northing,
+    depth,
+    moment,
+    field_inclination,
+    field_declination,
+):
+    """Analytic Jacobian of :func:`mag_anomaly` with respect to position, depth and moment.
+
+    Parameters
+    ----------
+    easting, northing, upward : array_like
+        Sensor coordinates (m).
+    target_easting, target_northing, depth, moment, field_inclination, field_declination
+        As in :func:`mag_anomaly`.
+
+    Returns
+    -------
+    anomaly : ndarray
+        Total-field anomaly (nT), shaped like the broadcast coordinates.
+    jacobian : ndarray
+        Shape ``coordinates.shape + (6,)`` following :data:`MAG_PARAMETERS`:
+        nT/m for position and depth, nT/(A·m²) for the moment components.
+
+    Examples
+    --------
+    >>> value, jac = mag_jacobian(0.0, 0.0, 0.0, target_easting=0.0, target_northing=0.0,
+    ...     depth=1.0, moment=(0.0, 0.0, -1.0), field_inclination=90.0, field_declination=0.0)
+    >>> round(float(jac[2]), 6)  # d(anomaly)/d(depth) = -3 · 200 nT / 1 m
+    -600.0
+    """
+    shape, flat = _sensors(easting, northing, upward)
+    moment = np.asarray(moment, dtype=np.float64)
+    if moment.shape != (3,) or not np.all(np.isfinite(moment)):
+        raise ValueRangeError(
+            f"moment must be 3 finite numbers (east, north, up) in A·m², got {moment.tolist()}",
+            fix="pass moment=(moment_e, moment_n, moment_u)",
+        )
+    params = np.array(
+        [
+            _number("target_easting", target_easting, unit=" m"),
+            _number("target_northing", target_northing, unit=" m"),
+            _depth(depth),
+            *moment,
+        ]
+    )
+    direction = _field_direction(field_inclination, field_declination)
+    return _jacobian("mag", flat, shape, params, direction)

@@ -1,0 +1,479 @@
+"""One entry point over every position-correction method: :func:`correct`.
+
+A correction never moves, drops or reorders rows: it returns corrected
+easting and northing for every input row (NaN where the row has no fix) plus,
+for the motion-aware methods, the decoded motion state and segment of each fix.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .._validation import check_correct_options
+from ..errors import SurveyError
+from ..survey import ATTITUDE_ROLES as ATTITUDE
+from . import _filters as filters
+from ._smoother import adaptive_track_smooth
+
+__all__ = ["METHODS", "DEFAULT_ORDER", "HMM_ORDERS", "Correction", "correct", "segment_lowpass"]
+
+#: Correction methods, the CLI's ``--method`` choices. ``auto`` picks the best the data allows.
+METHODS = ("auto", "raw", "lpf", "linear-predictive", "hmm", "smoother", "imu")
+#: Filter order used when none is given (the report's LPF-6 baseline).
+DEFAULT_ORDER = 6
+#: The report's segment-adaptive orders (section 4.4): LPF-6 on forward motion, LPF-2 elsewhere.
+HMM_ORDERS = {"forward": 6, "stopped": 6, "detour-left": 2, "detour-right": 2, "turn": 2}
+#: Radius of curvature (m) the smoother allows on each motion kind, before scaling by the step.
+#: Forward passes are nearly rigid; turns follow the half circle between passes.
+SMOOTHER_RADIUS = {"forward": 200.0, "stopped": 200.0, "detour-left": 200.0, "detour-right": 200.0}
+#: The smoother follows a track off its decoded motion only where it strays by more than
+#: this (m) on average over a few fixes: less is taken for mast tilt and smoothed away.
+MIN_MISFIT = 0.07
+#: With measured attitude the tilt is taken out first, so what is left to mistake for a
+#: detour is only the attitude's own error: the floor can come down.
+MIN_MISFIT_IMU = 0.05
+#: Without an IMU, pitch from the elevation profile helps only while the elevation noise
+#: (m, robust estimate) stays below this; beyond it the estimate adds more than it removes.
+TRACK_TILT_MAX_NOISE = 0.02
+#: Attitude smoothing (rotation-space low-pass order) applied to IMU records before use.
+IMU_SMOOTHING_ORDER = 2
+
+
+@dataclass(eq=False)
+class Correction:
+    """Corrected positions of a survey, row for row.
+
+    Attributes
+    ----------
+    easting, northing : numpy.ndarray
+        Corrected position of every input row (m); NaN where the row has no fix.
+    method : str
+        The method that ran (``auto`` resolved to a concrete one).
+    parameters : dict
+        Every parameter the method used, for provenance.
+    motion_state : numpy.ndarray of str or None
+        Decoded motion kind per row (motion-aware methods only).
+    segment_id : numpy.ndarray of int or None
+        Motion segment per row, -1 where the row has no fix (motion-aware methods only).
+    """
+
+    easting: np.ndarray
+    northing: np.ndarray
+    method: str
+    parameters: dict = field(default_factory=dict)
+    motion_state: np.ndarray | None = None
+    segment_id: np.ndarray | None = None
+
+    def __len__(self):
+        return len(self.easting)
+
+
+def _resolve(method, survey, antenna_height=None):
+    if method not in METHODS:
+        raise SurveyError(
+            f"unknown correction method {method!r}",
+            path=getattr(survey, "source", None),
+            fix=f"choose one of {', '.join(METHODS)}",
+        )
+    if method == "auto":
+        # The best method the data allows: with attitude and the mast height, undo the lever
+        # arm first; attitude without the mast height cannot place the ground point.
+        return "imu" if survey.has_attitude and antenna_height is not None else "smoother"
+    if method == "imu" and not survey.has_attitude:
+        raise SurveyError(
+            "method 'imu' needs attitude columns (roll, pitch, heading in degrees)",
+            path=getattr(survey, "source", None),
+            fix="name them with --roll-col/--pitch-col/--heading-col, or use --method smoother",
+        )
+    return method
+
+
+def segment_lowpass(values, segment_id, orders, window="rectangular"):
+    """Low-pass filter each motion segment on its own, with its own order.
+
+    Windows are truncated at segment boundaries (they shrink symmetrically
+    there, as at the ends of the record), so motion of one kind never smears
+    into another.
+
+    Parameters
+    ----------
+    values : array_like
+        Coordinate per fix (m), fixes only, in recorded order.
+    segment_id : array_like of int
+        Segment of each fix; a change of value is a boundary.
+    orders : array_like of int
+        Filter order per fix (constant within a segment).
+    window : str
+        Low-pass window.
+
+    Returns
+    -------
+    numpy.ndarray
+        Filtered coordinate (m).
+
+    Examples
+    --------
+    >>> segment_lowpass([0.0, 1.0, 2.0, 9.0, 9.0, 9.0], [0, 0, 0, 1, 1, 1], [2] * 6)
+    array([0., 1., 2., 9., 9., 9.])
+    """
+    v = np.asarray(values, dtype=float)
+    seg = np.asarray(segment_id)
+    orders = np.asarray(orders, dtype=int)
+    boundaries = np.flatnonzero(seg[1:] != seg[:-1]) + 1
+    # A NaN between segments is a gap for the filter: windows shrink there.
+    spread = np.insert(v, boundaries, np.nan)
+    keep = np.ones(spread.shape[0], bool)
+    keep[boundaries + np.arange(boundaries.size)] = False
+    out = np.full(v.shape, np.nan)
+    for k in np.unique(orders):
+        here = orders == k
+        out[here] = filters.lowpass(spread, int(k), window)[keep][here]
+    return out
+
+
+def _on_fixes(func, survey):
+    """Apply ``func(values)`` to easting and northing over the fixes only, in recorded order.
+
+    Rows without a fix are skipped, not treated as gaps: the filter runs over
+    the sequence of valid fixes, as the report's filters run over measurements.
+    """
+    ok = survey.has_fix
+    east = np.full(len(survey), np.nan)
+    north = np.full(len(survey), np.nan)
+    east[ok] = func(survey.easting[ok])
+    north[ok] = func(survey.northing[ok])
+    return east, north
+
+
+def correct(
+    survey,
+    method="auto",
+    *,
+    order=None,
+    window="rectangular",
+    motion=None,
+    antenna_height=None,
+    antenna_offset=None,
+):
+    """Correct the GPS positions of a survey.
+
+    Parameters
+    ----------
+    survey : Survey
+        The survey, as read by :func:`processing.read_survey`.
+    method : str
+        One of :data:`METHODS`:
+
+        * ``raw``: positions as recorded;
+        * ``lpf``: the report's baseline, a non-causal low-pass filter of order
+          ``order`` (default 6) with the given ``window``, over the fixes in
+          recorded order, across line changes, skipping rows without a fix;
+        * ``linear-predictive``: the report's causal linear predictor of order
+          ``order`` (default 6), over the fixes in recorded order;
+        * ``hmm``: the report's adaptive filtering (section 4.4): the cart-motion
+          HMM decodes the motion, then LPF-6 runs on forward segments and
+          LPF-2 on detours and turns, windows truncated at segment boundaries;
+        * ``smoother``: a Kalman/RTS smoother whose dynamics follow the decoded
+          motion (:mod:`processing.positioning._smoother`), robust to outliers and gaps. Given
+          ``antenna_height`` and an elevation column (and no IMU), it first takes out
+          the along-track tilt, pitch estimated from the elevation profile
+          (:func:`processing.positioning.attitude_from_track`); roll on a
+          cross-slope cannot be seen without attitude and stays;
+        * ``imu``: the lever-arm (tilt) correction from measured attitude
+          (ground = antenna − R·offset, :mod:`processing.positioning._orientation`), then the
+          motion-guided smoother on what it leaves; the motion model then no
+          longer mistakes tilt for detours;
+        * ``auto`` (default): the best method the data allows: ``imu`` when the
+          survey has roll, pitch and heading and ``antenna_height`` is given, else
+          ``smoother``.
+    order : int, optional
+        Filter order (number of samples besides the current one).
+    window : {"rectangular", "triangular", "hamming"}
+        Low-pass window (``lpf`` and ``hmm``).
+    motion : dict, optional
+        Parameters of :class:`processing.motion.CartMotionHMM` (``hmm``,
+        ``smoother`` and ``imu``), e.g. ``{"step": 0.05, "pass_spacing": 0.5}``.
+    antenna_height : float, optional
+        Height of the GPS antenna above the ground point along the mast (m), for
+        ``imu``; required there.
+    antenna_offset : sequence of 3 floats or str, optional
+        Further antenna offset forward, left and up in the cart frame (m), as
+        ``(fwd, left, up)`` or ``"FWD,LEFT,UP"``.
+
+    Returns
+    -------
+    Correction
+        Corrected easting/northing for every row (m). Its ``parameters`` say where
+        the tilt correction came from: ``tilt_source`` is ``"attitude"``,
+        ``"elevation profile"`` or ``"none"`` (then ``tilt_reason`` says why).
+
+    Examples
+    --------
+    >>> import pandas as pd
+    >>> from processing import Survey
+    >>> e = [0.0, 0.05, 0.13, 0.15, 0.2]
+    >>> fixes = pd.DataFrame({"easting": e, "northing": [0.0, 0.01, -0.01, 0.0, 0.0],
+    ...                       "has_fix": True})
+    >>> s = Survey(fixes, table=fixes[["easting", "northing"]], crs="EPSG:32616")
+    >>> c = correct(s, method="lpf", order=2)
+    >>> c.method, c.easting.round(3).tolist()
+    ('lpf', [0.0, 0.06, 0.11, 0.16, 0.2])
+    """
+    check_correct_options(
+        survey,
+        method=method,
+        order=order,
+        window=window,
+        antenna_height=antenna_height,
+        antenna_offset=antenna_offset,
+    )
+    resolved = _resolve(method, survey, antenna_height)
+    tilt = _tilt_source(resolved, survey, antenna_height)
+    params = {"method": resolved, "requested_method": method, **tilt}
+    if resolved == "raw":
+        east, north = survey.easting.copy(), survey.northing.copy()
+    elif resolved == "lpf":
+        k = DEFAULT_ORDER if order is None else order
+        if window not in filters.WINDOWS:
+            raise SurveyError(
+                f"unknown window {window!r}", fix=f"choose one of {', '.join(filters.WINDOWS)}"
+            )
+        east, north = _on_fixes(lambda v: filters.lowpass(v, k, window), survey)
+        params.update(order=k, window=window)
+    elif resolved == "linear-predictive":
+        k = DEFAULT_ORDER if order is None else order
+        east, north = _on_fixes(lambda v: filters.linear_predictive(v, k), survey)
+        params.update(order=k)
+    elif resolved == "imu":
+        return _imu(survey, params, motion=motion, height=antenna_height, offset=antenna_offset)
+    elif resolved == "smoother" and tilt["tilt_source"] == "elevation profile":
+        return _track_tilt(
+            survey, params, motion=motion, height=antenna_height, offset=antenna_offset
+        )
+    elif resolved in ("hmm", "smoother"):
+        try:
+            return _motion_guided(survey, resolved, params, window=window, motion=motion)
+        except SurveyError as err:
+            if method != "auto":
+                raise
+            # Too few consecutive fixes for a motion model: auto falls back to the baseline.
+            fallback = correct(survey, "lpf", order=order, window=window)
+            fallback.parameters.update(requested_method="auto", fallback_reason=str(err), **tilt)
+            return fallback
+    return Correction(east, north, resolved, params)
+
+
+def _tilt_source(method, survey, antenna_height):
+    """Where the tilt (lever-arm) correction of ``method`` comes from, for provenance.
+
+    ``tilt_source`` is ``"attitude"`` (measured roll, pitch, heading), ``"elevation
+    profile"`` (pitch from the elevation track, roll unknown) or ``"none"``, with
+    ``tilt_reason`` saying why in the last case.
+    """
+    if method == "imu":
+        return {"tilt_source": "attitude"}
+    if antenna_height is None:
+        return {"tilt_source": "none", "tilt_reason": "no antenna height given"}
+    if method != "smoother":
+        # given, but ignored by this method: say so (the filters panel compares methods with one)
+        why = f"method {method} does not use --antenna-height"
+        return {"tilt_source": "none", "tilt_reason": why}
+    if _track_tilt_usable(survey):
+        return {"tilt_source": "elevation profile"}
+    if survey.get("elevation") is None:
+        why = "no attitude columns and no elevation column"
+    else:
+        noise = _elevation_noise(survey)
+        why = (
+            "no attitude columns, and too few elevations for a pitch profile"
+            if not np.isfinite(noise)
+            else f"no attitude columns, and the elevation is too noisy for a pitch profile "
+            f"({noise:.3f} m > {TRACK_TILT_MAX_NOISE} m)"
+        )
+    return {"tilt_source": "none", "tilt_reason": why}
+
+
+def _fit_motion(survey, motion, easting=None, northing=None, attitude=None, offset=None):
+    from ..motion._motion import CartMotionHMM
+
+    # the correction reads only the states: leave the posteriors uncomputed
+    model = CartMotionHMM(**{"posterior": False, **(motion or {})})
+    return model.fit(
+        survey.easting if easting is None else easting,
+        survey.northing if northing is None else northing,
+        attitude=attitude,
+        antenna_offset=offset,
+    )
+
+
+def _segment_ids(model, n):
+    seg = np.full(n, -1, dtype=np.int64)
+    for i, row in enumerate(model.segments_.itertuples(index=False)):
+        seg[row.start : row.stop] = i
+    return seg
+
+
+def _motion_guided(
+    survey,
+    method,
+    params,
+    *,
+    window,
+    motion,
+    easting=None,
+    northing=None,
+    attitude=None,
+    offset=None,
+    min_misfit=MIN_MISFIT,
+):
+    """The ``hmm`` and ``smoother`` methods: decode the motion, then filter by segment.
+
+    ``easting``/``northing`` replace the survey's fixes when given; with ``attitude``
+    and ``offset`` the motion model decodes (and the smoother smooths) the
+    lever-arm-corrected ground track (the ``imu`` method).
+    """
+    model = _fit_motion(survey, motion, easting, northing, attitude, offset)
+    # with attitude the model decoded the ground-point track: smooth that one
+    e_in, n_in = model.ground_easting_, model.ground_northing_
+    n = len(survey)
+    ok = survey.has_fix & np.isfinite(e_in) & np.isfinite(n_in)
+    states = np.asarray(model.states_, dtype=object)
+    seg = _segment_ids(model, n)
+    east = np.full(n, np.nan)
+    north = np.full(n, np.nan)
+    if method == "hmm":
+        orders = np.array([HMM_ORDERS.get(k, 2) for k in states[ok]])
+        east[ok] = segment_lowpass(e_in[ok], seg[ok], orders, window)
+        north[ok] = segment_lowpass(n_in[ok], seg[ok], orders, window)
+        params.update(orders=HMM_ORDERS, window=window)
+    else:
+        q, reset, free = _smoother_dynamics(states[ok], seg[ok], model)
+        sigma = float(model.sigma_)
+        east[ok], north[ok], loosened = adaptive_track_smooth(
+            e_in[ok],
+            n_in[ok],
+            sigma=sigma,
+            process=q,
+            reset=reset,
+            free_process=free,
+            min_misfit=min_misfit,
+        )
+        params.update(sigma=sigma, radius=SMOOTHER_RADIUS, loosened_fixes=int(loosened.sum()))
+    params.update(
+        step=float(model.step_), azimuth=float(model.azimuth_), sigma_motion=float(model.sigma_)
+    )
+    return Correction(east, north, method, params, motion_state=states, segment_id=seg)
+
+
+def _smoother_dynamics(states, seg, model):
+    """Process noise per step and velocity resets at segment hand-overs.
+
+    A path of radius R sampled every ``step`` metres turns its velocity by
+    step²/R per sample: that acceleration, squared, is the process variance.
+    """
+    step = float(model.step_)
+    turn_radius = float(model.pass_spacing) / 2
+    radius = np.array([SMOOTHER_RADIUS.get(k, turn_radius) for k in states], dtype=float)
+    q = (step**2 / radius) ** 2
+    # the step into fix i may be as free as the freer of its two ends
+    q[1:] = np.maximum(q[1:], q[:-1])
+    reset = np.zeros(len(states))
+    change = np.flatnonzero(seg[1:] != seg[:-1]) + 1
+    reset[change] = (2 * step) ** 2
+    free = (step**2 / turn_radius) ** 2
+    return q, reset, free
+
+
+def _imu(survey, params, *, motion, height, offset):
+    """Lever-arm correction from measured attitude, then the motion-guided smoother."""
+    from ._orientation import attitude_from_euler, mast_offset, smooth_attitude
+
+    if height is None:
+        raise SurveyError(
+            "method 'imu' needs the antenna height above the ground point",
+            path=getattr(survey, "source", None),
+            fix="pass --antenna-height M (and --antenna-offset FWD,LEFT,UP if the antenna is "
+            "not on the mast axis)",
+        )
+    roll, pitch, heading = (np.asarray(survey.get(r), dtype=float) for r in ATTITUDE)
+    known = np.isfinite(roll) & np.isfinite(pitch) & np.isfinite(heading)
+    if known.sum() < 2:
+        raise SurveyError(
+            f"only {int(known.sum())} rows carry a complete attitude (roll, pitch, heading)",
+            path=getattr(survey, "source", None),
+            fix="check the attitude columns, or use --method smoother",
+        )
+    idx = np.arange(len(survey))
+    if not known.all():
+        # rows without attitude take it from their neighbours, by slerp over row order
+        from ._orientation import interpolate_attitude
+
+        rot_known = attitude_from_euler(roll[known], pitch[known], heading[known])
+        rot, _ = interpolate_attitude(idx[known], rot_known, idx, outside="mask")
+    else:
+        rot = attitude_from_euler(roll, pitch, heading)
+    rot = smooth_attitude(rot, order=IMU_SMOOTHING_ORDER)
+    arm = mast_offset(float(height), offset)
+    params.update(
+        antenna_height=float(height),
+        antenna_offset_frd=[float(v) for v in arm],
+        attitude_smoothing_order=IMU_SMOOTHING_ORDER,
+        rows_without_attitude=int((~known).sum()),
+    )
+    result = _motion_guided(
+        survey,
+        "smoother",
+        params,
+        window="rectangular",
+        motion=motion,
+        attitude=rot,
+        offset=arm,
+        min_misfit=MIN_MISFIT_IMU,
+    )
+    result.method = "imu"
+    result.parameters["method"] = "imu"
+    return result
+
+
+def _elevation_noise(survey):
+    """Robust per-fix noise (m) of the elevation: MAD of second differences / sqrt(6)."""
+    up = survey.get("elevation")
+    if up is None:
+        return np.inf
+    z = np.asarray(up, float)[survey.has_fix]
+    d2 = np.diff(z[np.isfinite(z)], 2)
+    if d2.size < 10:
+        return np.inf
+    return float(1.4826 * np.median(np.abs(d2 - np.median(d2))) / np.sqrt(6))
+
+
+def _track_tilt_usable(survey):
+    return _elevation_noise(survey) < TRACK_TILT_MAX_NOISE
+
+
+def _track_tilt(survey, params, *, motion, height, offset):
+    """Partial tilt correction without an IMU: pitch from the elevation track, roll 0."""
+    from ._orientation import euler_from_attitude
+    from ._track_frames import attitude_from_track
+
+    first = _motion_guided(survey, "smoother", dict(params), window="rectangular", motion=motion)
+    ok = np.isfinite(first.easting) & np.isfinite(first.northing)
+    up = np.asarray(survey.get("elevation"), float)
+    ok &= np.isfinite(up)
+    pitch = np.full(len(survey), np.nan)
+    heading = np.full(len(survey), np.nan)
+    rot = attitude_from_track(first.easting[ok], first.northing[ok], up[ok])
+    _, pitch[ok], heading[ok] = euler_from_attitude(rot)
+    tilted = dataclasses.replace(
+        survey,
+        fixes=survey.fixes.assign(roll=np.where(ok, 0.0, np.nan), pitch=pitch, heading=heading),
+    )
+    params["tilt"] = "pitch from the elevation profile, roll unknown (0)"
+    params["elevation_noise"] = _elevation_noise(survey)
+    result = _imu(tilted, params, motion=motion, height=height, offset=offset)
+    result.method = "smoother"
+    result.parameters["method"] = "smoother"
+    return result

@@ -1,0 +1,248 @@
+"""Simulated instruments: EMI and magnetometer channels over buried targets, and an IMU.
+
+What the simulator's cart carries besides its GPS: an EM61-style EMI coil and a
+total-field magnetometer reading buried dipoles at the sensors' TRUE positions
+(the sensor ground point, at a fixed height above the ground), each with
+instrument noise; and an inertial unit logging roll, pitch and heading at its
+own rate, with white noise and a constant bias, as a real IMU does.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import pandas as pd
+
+from ..dipoles._dipole import emi_response, mag_anomaly
+from ._terrain import _to_world
+
+__all__ = [
+    "BuriedTarget",
+    "DEFAULT_TARGETS",
+    "DEFAULT_FIELD",
+    "target_table",
+    "sensor_channels",
+    "imu_log",
+]
+
+#: Earth's field (inclination, declination) in degrees, mid-latitude northern hemisphere.
+DEFAULT_FIELD = (65.0, 2.0)
+
+
+@dataclass(frozen=True)
+class BuriedTarget:
+    """A buried object, placed in the survey's layout frame.
+
+    Parameters
+    ----------
+    along, across : float
+        Position (m) along the passes and across them, from the first fix of pass 1.
+    depth : float
+        Depth of the dipole below the ground (m).
+    m1, m2 : float
+        EMI polarizabilities (mV·m⁶, the report's m = [m1, m1, m2]).
+    inclination, azimuth : float
+        Target axis: from vertical, and counter-clockwise from the pass direction (degrees).
+    moment : float
+        Magnetic moment magnitude (A·m²), along the target axis (remanent + induced).
+    """
+
+    along: float
+    across: float
+    depth: float
+    m1: float
+    m2: float
+    inclination: float
+    azimuth: float
+    moment: float
+
+
+#: Targets of the example survey: the report's Table 1 simulations 1 and 5 at 0.75 m,
+#: a shallow strong object with a deeper neighbour 0.8 m away, and clutter (m1 > m2).
+DEFAULT_TARGETS = (
+    BuriedTarget(1.6, 0.75, 0.75, 10.0, 20.0, 90.0, 90.0, 0.4),
+    BuriedTarget(3.5, 1.0, 0.75, 10.0, 50.0, 90.0, 90.0, 0.8),
+    BuriedTarget(2.2, 2.25, 0.35, 4.0, 16.0, 45.0, 30.0, 0.2),
+    BuriedTarget(3.0, 2.25, 0.6, 6.0, 24.0, 90.0, 0.0, 0.3),
+    BuriedTarget(4.4, 0.0, 0.4, 3.0, 1.5, 30.0, 120.0, 0.05),
+)
+
+
+def target_table(targets, *, azimuth, origin):
+    """Targets in world coordinates, one row each (what a truth file records).
+
+    Parameters
+    ----------
+    targets : sequence of BuriedTarget
+    azimuth : float
+        Pass direction, degrees clockwise from north.
+    origin : (float, float)
+        Easting and northing of the layout origin (m).
+
+    Returns
+    -------
+    pandas.DataFrame
+        ``target_easting``, ``target_northing``, ``depth`` (m), ``m1``, ``m2``,
+        ``inclination``, ``azimuth`` (degrees counter-clockwise from east, as the
+        dipole models take it), ``moment`` (A·m²) and its east/north/up components.
+
+    Examples
+    --------
+    >>> t = target_table([BuriedTarget(1.0, 0.0, 0.5, 10, 20, 90, 0, 1.0)],
+    ...                  azimuth=90.0, origin=(0.0, 0.0))
+    >>> t[["target_easting", "target_northing", "azimuth"]].round(6).values.tolist()
+    [[1.0, 0.0, 0.0]]
+    """
+    rows = []
+    # passes at azimuth a (clockwise from north) point at a math angle of 90 - a from east
+    pass_angle = 90.0 - float(azimuth)
+    for t in targets:
+        e, n = _to_world(np.array([t.along]), np.array([t.across]), azimuth, origin)
+        az = (pass_angle + t.azimuth) % 360.0
+        th, ph = np.radians(t.inclination), np.radians(az)
+        axis = np.array([np.sin(th) * np.cos(ph), np.sin(th) * np.sin(ph), np.cos(th)])
+        rows.append(
+            {
+                "target_easting": float(e[0]),
+                "target_northing": float(n[0]),
+                "depth": t.depth,
+                "m1": t.m1,
+                "m2": t.m2,
+                "inclination": t.inclination,
+                "azimuth": az,
+                "moment": t.moment,
+                "moment_e": t.moment * axis[0],
+                "moment_n": t.moment * axis[1],
+                "moment_u": t.moment * axis[2],
+            }
+        )
+    return pd.DataFrame(rows)
+
+
+def sensor_channels(
+    easting,
+    northing,
+    targets,
+    rng,
+    *,
+    emi_height=0.4,
+    mag_height=0.3,
+    emi_noise=0.2,
+    mag_noise=0.05,
+    field=DEFAULT_FIELD,
+    base_field=50000.0,
+):
+    """EMI (mV) and total-field (nT) readings over targets, at the given sensor positions.
+
+    Parameters
+    ----------
+    easting, northing : array_like
+        True sensor positions (m).
+    targets : pandas.DataFrame
+        As :func:`target_table` returns.
+    rng : numpy.random.Generator
+        Source of the instrument noise.
+    emi_height, mag_height : float
+        Sensor heights above the ground (m).
+    emi_noise, mag_noise : float
+        Instrument noise standard deviations (mV, nT).
+    field : (float, float)
+        Earth's field inclination and declination (degrees).
+    base_field : float
+        Earth's field magnitude (nT), added to the magnetometer readings.
+
+    Returns
+    -------
+    pandas.DataFrame
+        Columns ``EM61`` (mV) and ``MAG`` (nT).
+    """
+    e = np.asarray(easting, float)
+    n = np.asarray(northing, float)
+    emi = np.zeros(e.shape)
+    mag = np.zeros(e.shape)
+    for t in targets.itertuples():
+        emi += emi_response(
+            e,
+            n,
+            emi_height,
+            target_easting=t.target_easting,
+            target_northing=t.target_northing,
+            depth=t.depth,
+            m1=t.m1,
+            m2=t.m2,
+            inclination=t.inclination,
+            azimuth=t.azimuth,
+        )
+        mag += mag_anomaly(
+            e,
+            n,
+            mag_height,
+            target_easting=t.target_easting,
+            target_northing=t.target_northing,
+            depth=t.depth,
+            moment=(t.moment_e, t.moment_n, t.moment_u),
+            field_inclination=field[0],
+            field_declination=field[1],
+        )
+    return pd.DataFrame(
+        {
+            "EM61": emi + emi_noise * rng.standard_normal(e.shape),
+            "MAG": base_field + mag + mag_noise * rng.standard_normal(e.shape),
+        }
+    )
+
+
+def imu_log(
+    times, roll, pitch, heading, rng, *, rate=50.0, noise=(0.15, 0.15, 0.8), bias=(0.3, -0.2, 1.0)
+):
+    """An IMU log at its own rate: true attitude, slerped to the IMU clock, plus noise and bias.
+
+    Parameters
+    ----------
+    times : array_like
+        Times of the true attitude samples (s), increasing.
+    roll, pitch, heading : array_like
+        True attitude (degrees; conventions of :mod:`processing.positioning._orientation`).
+    rng : numpy.random.Generator
+        Source of the noise.
+    rate : float
+        IMU sampling rate (Hz).
+    noise : (float, float, float)
+        White-noise standard deviations of roll, pitch, heading (degrees).
+    bias : (float, float, float)
+        Constant biases of roll, pitch, heading (degrees): mounting and gyro offsets.
+
+    Returns
+    -------
+    pandas.DataFrame
+        ``time`` (s), ``roll``, ``pitch``, ``heading`` (degrees, heading in [0, 360)).
+
+    Examples
+    --------
+    >>> rng = np.random.default_rng(0)
+    >>> log = imu_log([0.0, 1.0], [0.0, 0.0], [0.0, 0.0], [90.0, 90.0], rng, rate=10,
+    ...               noise=(0, 0, 0), bias=(0, 0, 0))
+    >>> len(log), log["heading"].round(6).unique().tolist()
+    (11, [90.0])
+    """
+    from ..positioning._orientation import (
+        attitude_from_euler,
+        euler_from_attitude,
+        interpolate_attitude,
+    )
+
+    t = np.asarray(times, float)
+    clock = np.arange(t[0], t[-1] + 1e-9, 1.0 / rate)
+    truth = attitude_from_euler(roll, pitch, heading)
+    at_clock, _ = interpolate_attitude(t, truth, clock, method="slerp")
+    r, p, h = euler_from_attitude(at_clock)
+    shape = clock.shape
+    return pd.DataFrame(
+        {
+            "time": clock,
+            "roll": r + bias[0] + noise[0] * rng.standard_normal(shape),
+            "pitch": p + bias[1] + noise[1] * rng.standard_normal(shape),
+            "heading": (h + bias[2] + noise[2] * rng.standard_normal(shape)) % 360.0,
+        }
+    )
