@@ -15,7 +15,7 @@ from processing.workflow import REPORT_NOTEBOOK, run_report
 
 ROOT = Path(__file__).resolve().parents[1]
 NOTEBOOKS = ROOT / "notebooks"  # the notebooks an analyst opens
-PACKAGE_NOTEBOOKS = ROOT / "processing" / "notebooks"  # those the package runs (package data)
+PACKAGE_NOTEBOOKS = ROOT / "processing" / "workflow" / "notebooks"  # run by the package (data)
 EXAMPLE = ROOT / "example_surveys" / "realistic_survey.csv"
 KERNEL = "python3"
 
