@@ -1,4 +1,4 @@
-"""Tests for processing.io._readers: every format, the guarantees, the errors, the real files.
+"""Tests for the processing.io readers: every format, the guarantees, the errors, the real files.
 
 EM31 position agreement on ``041118A.R31`` (2703 readings, all with a fix; UTM 20N),
 measured when these tests were written:

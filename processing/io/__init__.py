@@ -1,5 +1,7 @@
 """Reading surveys (delimited, XYZ, NMEA, Geonics) and writing GeoPackages, rasters and styles."""
 
+from ..crs import LOCAL_CRS_WKT, project_lonlat, utm_crs_for
+from ._columns import ALIASES, normalise_column_name
 from ._export import (
     FIXES_COLUMNS,
     GPKG_VERSION,
@@ -15,7 +17,7 @@ from ._export import (
     write_geopackage,
     write_provenance,
 )
-from ._geonics import read_geonics
+from ._geonics import MAX_INTERP_GAP_S, MAX_NEAREST_S, read_geonics
 from ._nmea import (
     FIX_PROBLEMS,
     epoch_seconds,
@@ -33,17 +35,7 @@ from ._outputs import (
     write_csv_tables,
     writing,
 )
-from ._readers import (
-    ALIASES,
-    FORMATS,
-    LOCAL_CRS_WKT,
-    MAX_INTERP_GAP_S,
-    MAX_NEAREST_S,
-    normalise_column_name,
-    project_lonlat,
-    read_survey,
-    utm_crs_for,
-)
+from ._readers import FORMATS, read_survey
 
 __all__ = [
     "read_survey",
