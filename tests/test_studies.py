@@ -1,4 +1,4 @@
-"""Tests of processing.studies._studies: the report's filter study (sections 4.2-4.3)."""
+"""Tests of processing.studies: the filter study (sections 4.2-4.3), motion and dipole studies."""
 
 import numpy as np
 import pandas as pd

@@ -4,7 +4,7 @@ Two kinds of simulation live here.
 
 * The **idealized paths** of the report's Fig. 1 (:data:`IDEALIZED_PATHS`): 500 fixes
   exactly one unit apart (straight chord length) along a line, five circular arcs and
-  five sinusoids, used by the filter study of :mod:`processing.studies._studies`.
+  five sinusoids, used by the filter study of :mod:`processing.studies._gps_filters`.
 * The **realistic survey** of the report's Fig. 3, made physical: a cart with four
   wheels and a GPS antenna on a mast drives six boustrophedon passes over a terrain
   surface. The tilt of the cart is not drawn at random: roll and pitch follow from the

@@ -1,33 +1,37 @@
 """The Monte Carlo studies behind the report, as tidy tables."""
 
-from ._studies import (
+from ._dipole_sensitivity import (
+    SENSITIVITY_VARIANCES,
+    TABLE_1,
+    SensitivityStudy,
+    SensitivityTask,
+    dipole_sensitivity,
+    run_sensitivity_task,
+)
+from ._gps_filters import (
     BEST_ORDER_CORRELATION,
     CONSTANT_CURVATURE_PATHS,
     DEFAULT_CORRELATIONS,
     DEFAULT_ORDERS,
     DEFAULT_VARIANCES,
-    MOTION_METHODS,
-    MOTION_VARIANCES,
     PROFILE_CORRELATION,
     PROFILE_ORDERS,
     PROFILE_PATH,
-    SENSITIVITY_VARIANCES,
     STUDY_METHODS,
-    TABLE_1,
     FilterStudy,
     FilterTask,
-    MotionStudy,
-    MotionTask,
-    SensitivityStudy,
-    SensitivityTask,
     check_report_findings,
-    dipole_sensitivity,
     gps_filter_study,
     make_filter_tasks,
-    motion_study,
     run_filter_task,
+)
+from ._motion_study import (
+    MOTION_METHODS,
+    MOTION_VARIANCES,
+    MotionStudy,
+    MotionTask,
+    motion_study,
     run_motion_task,
-    run_sensitivity_task,
 )
 
 __all__ = [
