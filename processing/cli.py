@@ -226,21 +226,10 @@ def _cmd_process(args):
         source, crs=args.crs, columns=_columns_from(args) or None, layer=args.layer
     )
     check_layer_columns(survey)
-    check_process_options(survey, **_process_options(args))
-    result = process_survey(
-        survey,
-        emi_channel=args.emi_channel,
-        emi_height=args.emi_height,
-        mag_channel=args.mag_channel,
-        mag_height=args.mag_height,
-        field_inclination=args.field_inclination,
-        field_declination=args.field_declination,
-        spacing=args.spacing,
-        method=args.method,
-        antenna_height=args.antenna_height,
-        antenna_offset=args.antenna_offset,
-        progress=_progress_printer(),
-    )
+    options = _process_options(args)
+    # checked here too, so that a bad option is refused before the progress bar is drawn
+    check_process_options(survey, **options)
+    result = process_survey(survey, **options, progress=_progress_printer())
     out = write_geopackage(
         args.out,
         survey,
