@@ -1,5 +1,6 @@
 """cartgps processing: readers, corrections, models and exports for cart-borne UXO surveys."""
 
+from ._version import VERSION as __version__
 from .errors import (
     ColumnError,
     FormatError,
@@ -11,8 +12,6 @@ from .errors import (
 from .io import FORMATS, read_survey, write_geopackage
 from .positioning import METHODS, Correction, correct
 from .survey import Survey
-
-__version__ = "0.1.0"
 
 __all__ = [
     "METHODS",

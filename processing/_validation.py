@@ -28,7 +28,6 @@ __all__ = [
     "SENSOR_HEIGHT_RANGE",
     "WIDTH_SIGMAS",
     "check_correct_options",
-    "check_geopackage_output",
     "check_grid_area",
     "check_layer_columns",
     "check_process_options",
@@ -148,7 +147,7 @@ def _check_antenna(antenna_height, antenna_offset):
 def _check_order(method, order, survey=None):
     if order is None:
         return
-    from .positioning._correction import DEFAULT_ORDER
+    from ._options import DEFAULT_ORDER
 
     if method not in ORDER_METHODS:
         raise SurveyError(
@@ -213,8 +212,7 @@ def check_correct_options(
 0 to 5 m, the plausible range of a GPS antenna's height above the ground on a cart's mast. \
 Fix: give it in m (e.g. --antenna-height 1.2).
     """
-    from .positioning._correction import METHODS
-    from .positioning._filters import WINDOWS
+    from ._options import METHODS, WINDOWS
 
     if method not in METHODS:
         raise SurveyError(
@@ -507,85 +505,48 @@ def check_report_options(survey=None, **options):
             _check_spacing(given["spacing"], survey)
 
 
-def check_geopackage_output(path, channels=(), *, overwrite=False):
-    """Refuse, before the work, an output that :func:`processing.write_geopackage` would refuse.
+def check_layer_columns(survey, layer_columns):
+    """Refuse a survey whose ``fixes`` layer would exceed a GeoPackage table's columns.
 
-    The name must end in ``.gpkg``; no two channels may share a raster table name
-    (:func:`processing.io.grid_table_name`); and without ``overwrite`` no grid
-    GeoTIFF of the given channels (``<stem>_grid_<channel>.tif``) may exist beside it.
+    The layer holds ``layer_columns``, every carried input column (those that
+    supplied easting and northing travel as ``easting_raw`` and ``northing_raw``),
+    the fid and the geometry.
 
     Parameters
     ----------
-    path : str or Path
-        The output GeoPackage.
-    channels : sequence of str
-        The channels that will be gridded.
-    overwrite : bool
-        Whether existing outputs may be replaced.
-
-    Raises
-    ------
-    processing.errors.OutputError
-
-    Examples
-    --------
-    >>> check_geopackage_output("survey.csv")
-    Traceback (most recent call last):
-    ...
-    processing.errors.OutputError: survey.csv: the output must be a GeoPackage. Fix: give a \
-file name ending in .gpkg.
-    """
-    from pathlib import Path
-
-    from .errors import OutputError
-    from .io._export import grid_table_name
-
-    path = Path(path)
-    if path.suffix.lower() != ".gpkg":
-        raise OutputError(
-            "the output must be a GeoPackage", path=path, fix="give a file name ending in .gpkg"
-        )
-    tables = [grid_table_name(channel) for channel in channels]
-    for table in set(tables):
-        twins = [str(c) for c, t in zip(channels, tables, strict=True) if t == table]
-        if len(twins) > 1:
-            raise OutputError(
-                f"the channels {' and '.join(map(repr, twins))} would share the raster "
-                f"table {table} (its name ignores case and punctuation): one grid would be lost",
-                path=path,
-                fix="rename one of the columns in the input",
-            )
-    for channel in channels:
-        car = path.with_name(f"{path.stem}_{grid_table_name(channel)}.tif")
-        if car.exists() and not overwrite:
-            raise OutputError(
-                "a grid GeoTIFF of this output exists already",
-                path=car,
-                fix="pass --overwrite to replace it",
-            )
-
-
-def check_layer_columns(survey):
-    """Refuse a survey whose ``fixes`` layer would exceed a GeoPackage table's columns.
-
-    The layer holds :data:`processing.io.FIXES_COLUMNS`, every carried input
-    column (those that supplied easting and northing travel as ``easting_raw`` and
-    ``northing_raw``), the fid and the geometry.
+    survey : Survey
+        The survey as read.
+    layer_columns : sequence of str
+        The columns the writer puts before the carried ones
+        (:data:`processing.io.FIXES_COLUMNS`, which the caller passes: the writer is
+        a layer above these checks).
 
     Raises
     ------
     processing.errors.ColumnError
-    """
-    from .io._export import FIXES_COLUMNS
 
+    Examples
+    --------
+    >>> import pandas as pd
+    >>> from processing import Survey
+    >>> from processing.io import FIXES_COLUMNS
+    >>> wide = pd.DataFrame({f"c{i}": [0.0, 1.0] for i in range(1995)})
+    >>> fixes = pd.DataFrame({"easting": [0.0, 1.0], "northing": [0.0, 0.0], "has_fix": True})
+    >>> check_layer_columns(Survey(fixes, table=wide, crs="EPSG:32616"), FIXES_COLUMNS)
+    Traceback (most recent call last):
+    ...
+    processing.errors.ColumnError: the fixes layer would have 2005 columns (1995 carried from \
+the input, 8 of cartgps, fid and geometry), but a GeoPackage table holds at most 2000. Fix: \
+drop 5 or more input columns you do not need (at most 1990 besides easting and northing).
+    """
     replaced = {survey.roles[r] for r in ("easting", "northing") if r in survey.roles}
     carried = sum(1 for c in survey.table.columns if c not in replaced)
-    total = len(FIXES_COLUMNS) + carried + 2
+    total = len(layer_columns) + carried + 2
     if total > GEOPACKAGE_MAX_COLUMNS:
-        room = GEOPACKAGE_MAX_COLUMNS - len(FIXES_COLUMNS) - 2
+        room = GEOPACKAGE_MAX_COLUMNS - len(layer_columns) - 2
         raise ColumnError(
             f"the fixes layer would have {total} columns ({carried} carried from the input, "
-            f"{len(FIXES_COLUMNS)} of cartgps, fid and geometry), but a GeoPackage table holds "
+            f"{len(layer_columns)} of cartgps, fid and geometry), but a GeoPackage table holds "
             f"at most {GEOPACKAGE_MAX_COLUMNS}",
             path=survey.source,
             fix=f"drop {total - GEOPACKAGE_MAX_COLUMNS} or more input columns you do not need "

@@ -21,12 +21,12 @@ from pathlib import Path
 
 from ._validation import (
     check_correct_options,
-    check_geopackage_output,
     check_layer_columns,
     check_process_options,
     check_report_options,
 )
 from .errors import SurveyError
+from .io import FIXES_COLUMNS, check_geopackage_output
 from .survey import ROLES
 
 __all__ = ["main", "build_parser"]
@@ -177,7 +177,7 @@ def _cmd_correct(args):
         args.survey, crs=args.crs, columns=_columns_from(args) or None, layer=args.layer
     )
     check_correct_options(survey, **options)
-    check_layer_columns(survey)
+    check_layer_columns(survey, FIXES_COLUMNS)
     correction = correct(
         survey,
         method=args.method,
@@ -225,7 +225,7 @@ def _cmd_process(args):
     survey = read_survey(
         source, crs=args.crs, columns=_columns_from(args) or None, layer=args.layer
     )
-    check_layer_columns(survey)
+    check_layer_columns(survey, FIXES_COLUMNS)
     options = _process_options(args)
     # checked here too, so that a bad option is refused before the progress bar is drawn
     check_process_options(survey, **options)

@@ -29,12 +29,15 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from .._validation import check_layer_columns
+from .._version import VERSION
 from ..errors import OutputError
 from ._outputs import check_folder_writable, writing
 
 __all__ = [
     "FIXES_COLUMNS",
     "GPKG_VERSION",
+    "check_geopackage_output",
     "check_output",
     "VECTOR_LAYERS",
     "GeoPackageContents",
@@ -338,6 +341,59 @@ def grid_table_name(channel):
 
     safe = re.sub(r"[^0-9a-z]+", "_", str(channel).lower()).strip("_")
     return f"grid_{safe or 'values'}"
+
+
+def check_geopackage_output(path, channels=(), *, overwrite=False):
+    """Refuse, before the work, an output that :func:`processing.write_geopackage` would refuse.
+
+    The name must end in ``.gpkg``; no two channels may share a raster table name
+    (:func:`processing.io.grid_table_name`); and without ``overwrite`` no grid
+    GeoTIFF of the given channels (``<stem>_grid_<channel>.tif``) may exist beside it.
+
+    Parameters
+    ----------
+    path : str or Path
+        The output GeoPackage.
+    channels : sequence of str
+        The channels that will be gridded.
+    overwrite : bool
+        Whether existing outputs may be replaced.
+
+    Raises
+    ------
+    processing.errors.OutputError
+
+    Examples
+    --------
+    >>> check_geopackage_output("survey.csv")
+    Traceback (most recent call last):
+    ...
+    processing.errors.OutputError: survey.csv: the output must be a GeoPackage. Fix: give a \
+file name ending in .gpkg.
+    """
+    path = Path(path)
+    if path.suffix.lower() != ".gpkg":
+        raise OutputError(
+            "the output must be a GeoPackage", path=path, fix="give a file name ending in .gpkg"
+        )
+    tables = [grid_table_name(channel) for channel in channels]
+    for table in set(tables):
+        twins = [str(c) for c, t in zip(channels, tables, strict=True) if t == table]
+        if len(twins) > 1:
+            raise OutputError(
+                f"the channels {' and '.join(map(repr, twins))} would share the raster "
+                f"table {table} (its name ignores case and punctuation): one grid would be lost",
+                path=path,
+                fix="rename one of the columns in the input",
+            )
+    for channel in channels:
+        car = path.with_name(f"{path.stem}_{grid_table_name(channel)}.tif")
+        if car.exists() and not overwrite:
+            raise OutputError(
+                "a grid GeoTIFF of this output exists already",
+                path=car,
+                fix="pass --overwrite to replace it",
+            )
 
 
 def _track_layer(survey, east, north, crs):
@@ -762,10 +818,9 @@ def write_geopackage(
     >>> [name for name, _ in pyogrio.list_layers(out)][:4]
     ['fixes', 'track_raw', 'track_corrected', 'segments']
     """
-    from .. import __version__
-    from .._validation import check_layer_columns
-
-    check_layer_columns(survey)  # before any work: SQLite would refuse the layer at the end
+    check_layer_columns(
+        survey, FIXES_COLUMNS
+    )  # before any work: SQLite would refuse the layer at the end
     path = _check_output(path, survey, overwrite)
     grid_list = list(grids.values()) if isinstance(grids, dict) else list(grids or [])
     sidecars = [path.with_name(f"{path.stem}_{grid_table_name(g.channel)}.tif") for g in grid_list]
@@ -780,7 +835,7 @@ def write_geopackage(
     crs = survey.crs.to_wkt()
     source = getattr(survey, "source", None)
     provenance = {
-        "cartgps_version": __version__,
+        "cartgps_version": VERSION,
         "parameters": json.dumps(_parameters_record(survey, correction, parameters), default=str),
         "input_path": "" if source is None else str(source),
         "input_sha256": _input_sha256(survey),

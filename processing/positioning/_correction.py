@@ -12,6 +12,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .._options import DEFAULT_ORDER, METHODS
 from .._validation import check_correct_options
 from ..errors import SurveyError
 from ..survey import ATTITUDE_ROLES as ATTITUDE
@@ -20,10 +21,6 @@ from ._smoother import adaptive_track_smooth
 
 __all__ = ["METHODS", "DEFAULT_ORDER", "HMM_ORDERS", "Correction", "correct", "segment_lowpass"]
 
-#: Correction methods, the CLI's ``--method`` choices. ``auto`` picks the best the data allows.
-METHODS = ("auto", "raw", "lpf", "linear-predictive", "hmm", "smoother", "imu")
-#: Filter order used when none is given (the report's LPF-6 baseline).
-DEFAULT_ORDER = 6
 #: The report's segment-adaptive orders (section 4.4): LPF-6 on forward motion, LPF-2 elsewhere.
 HMM_ORDERS = {"forward": 6, "stopped": 6, "detour-left": 2, "detour-right": 2, "turn": 2}
 #: Radius of curvature (m) the smoother allows on each motion kind, before scaling by the step.

@@ -10,12 +10,10 @@ from __future__ import annotations
 
 import numpy as np
 
+from .._options import WINDOWS
 from ..errors import SurveyError
 
 __all__ = ["WINDOWS", "lowpass", "linear_predictive", "curvature", "window_taps"]
-
-#: The low-pass windows of the report's Fig. 7.
-WINDOWS = ("rectangular", "triangular", "hamming")
 
 
 def _check_order(order, *, even):

@@ -100,6 +100,7 @@ def run_survey_task(task):
     message instead, and no GeoPackage is written for it.
     """
     from .._validation import check_layer_columns
+    from ..io import FIXES_COLUMNS
     from ..io._export import write_geopackage
     from ..io._readers import read_survey
     from ._pipeline import process_survey
@@ -108,7 +109,7 @@ def run_survey_task(task):
     row = {"survey": task.source, "geopackage": "", "error": ""}
     try:
         survey = read_survey(task.source, **dict(task.reader))
-        check_layer_columns(survey)  # before the work, not when writing it
+        check_layer_columns(survey, FIXES_COLUMNS)  # before the work, not when writing it
         channels = options.get("emi_channel") or options.get("mag_channel")
         if channels:
             result = process_survey(survey, **options)
