@@ -128,14 +128,14 @@ def _nonnegative_float(text):
 
 
 def _check_new_output(path, overwrite, *inputs):
-    from .io._export import check_output
+    from .io import check_output
 
     return check_output(path, overwrite=overwrite, inputs=inputs)
 
 
 def _cmd_simulate(args):
-    from .io._outputs import write_csv_tables
-    from .simulation._simulate import simulate
+    from .io import write_csv_tables
+    from .simulation import simulate
 
     out = _check_new_output(args.out, args.overwrite)
     truth_path = out.with_name(f"{out.stem}_truth{out.suffix}")
@@ -165,9 +165,8 @@ def _roles_and_tilt(survey, correction):
 
 
 def _cmd_correct(args):
-    from .io._export import write_geopackage
-    from .io._readers import read_survey
-    from .positioning._correction import correct
+    from .io import read_survey, write_geopackage
+    from .positioning import correct
 
     options = _correct_options(args)
     check_correct_options(**options)
@@ -201,9 +200,8 @@ def _cmd_correct(args):
 
 
 def _cmd_process(args):
-    from .io._export import write_geopackage
-    from .io._readers import read_survey
-    from .workflow._pipeline import process_survey
+    from .io import read_survey, write_geopackage
+    from .workflow import process_survey
 
     # one file, or one stream (a pipe as /dev/stdin, a character device), is one survey
     named = Path(args.survey[0])
@@ -275,7 +273,7 @@ def _process_options(args):
 
 def _cmd_campaign(args):
     """Several surveys (files, folders, globs): one GeoPackage each plus a campaign index."""
-    from .workflow._campaign import process_campaign
+    from .workflow import process_campaign
 
     campaign = process_campaign(
         args.survey,
@@ -312,7 +310,7 @@ def _progress_printer():
 
 
 def _cmd_report(args):
-    from .workflow._report import run_report
+    from .workflow import run_report
 
     params = {
         "crs": args.crs,
@@ -376,8 +374,7 @@ def _cmd_study(args):
 
 def build_parser():
     """The argument parser of the ``cartgps`` command."""
-    from .positioning._correction import METHODS
-    from .positioning._filters import WINDOWS
+    from .positioning import METHODS, WINDOWS
 
     parser = argparse.ArgumentParser(
         prog="cartgps",
@@ -385,7 +382,7 @@ def build_parser():
     )
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
-    from .simulation._simulate import SIMULATIONS
+    from .simulation import SIMULATIONS
 
     p = sub.add_parser("simulate", help="write one of the report's simulated surveys as CSV")
     p.add_argument(
@@ -518,7 +515,7 @@ def main(argv=None):
     0 on success, 2 on bad input or an output folder that cannot take the output
     (one message on stderr, no traceback, nothing written), 130 on Ctrl-C.
     """
-    from .io._outputs import user_path
+    from .io import user_path
 
     stderr = sys.stderr = _StderrLine(sys.stderr)
     command = "cartgps"

@@ -2,23 +2,9 @@
 
 from ..crs import LOCAL_CRS_WKT, project_lonlat, utm_crs_for
 from ._columns import ALIASES, normalise_column_name
-from ._export import (
-    FIXES_COLUMNS,
-    GPKG_VERSION,
-    PROVENANCE_TABLE,
-    VECTOR_LAYERS,
-    GeoPackageContents,
-    check_geopackage_output,
-    check_output,
-    fixes_table,
-    grid_table_name,
-    read_geopackage,
-    read_provenance,
-    sha256_of,
-    write_geopackage,
-    write_provenance,
-)
 from ._geonics import MAX_INTERP_GAP_S, MAX_NEAREST_S, read_geonics
+from ._geopackage import GeoPackageContents, read_geopackage, write_geopackage
+from ._layers import FIXES_COLUMNS, GPKG_VERSION, VECTOR_LAYERS, fixes_table
 from ._nmea import (
     FIX_PROBLEMS,
     epoch_seconds,
@@ -26,6 +12,7 @@ from ._nmea import (
     parse_sentence,
     read_nmea,
 )
+from ._output_checks import check_geopackage_output, check_output
 from ._outputs import (
     OutputLocationError,
     check_folder_writable,
@@ -36,6 +23,8 @@ from ._outputs import (
     write_csv_tables,
     writing,
 )
+from ._provenance import PROVENANCE_TABLE, read_provenance, sha256_of, write_provenance
+from ._rasters import grid_table_name
 from ._readers import FORMATS, read_survey
 
 __all__ = [

@@ -30,7 +30,8 @@ ALIASES = {
 }
 
 
-_COORD_ROLES = ("easting", "northing", "latitude", "longitude")
+#: The roles that give a fix its position (a vector layer's geometry fills them itself).
+COORD_ROLES = ("easting", "northing", "latitude", "longitude")
 
 
 #: Unit words dropped from a column name (bracketed units go whole): ``Roll_deg``, ``Alt_m``.
@@ -156,7 +157,14 @@ def _role_candidates(names, used):
     return candidates
 
 
-def _assign_roles(path, table, columns, *, coords_fixed=False):
+def assign_roles(path, table, columns, *, coords_fixed=False):
+    """Role -> input column: those named in ``columns``, then those matched by :data:`ALIASES`.
+
+    With ``coords_fixed`` (a vector layer, whose geometry gives the position) no column
+    takes a role of :data:`COORD_ROLES` by its name. Raises a ColumnError for a column
+    named but missing, one column for two roles, two candidates for one role, or no
+    coordinates at all.
+    """
     names = [str(c) for c in table.columns]
     lower = {}
     for name in names:
@@ -178,7 +186,7 @@ def _assign_roles(path, table, columns, *, coords_fixed=False):
     _check_one_role_per_column(path, roles)
     candidates = _role_candidates(names, set(roles.values()))
     for role, found in candidates.items():
-        if role in roles or (coords_fixed and role in _COORD_ROLES):
+        if role in roles or (coords_fixed and role in COORD_ROLES):
             continue
         if len(found) > 1:
             listed = ", ".join(f"'{n}'" for n in found[:-1]) + f" and '{found[-1]}'"
@@ -192,7 +200,7 @@ def _assign_roles(path, table, columns, *, coords_fixed=False):
     has_en = "easting" in roles and "northing" in roles
     has_ll = "latitude" in roles and "longitude" in roles
     if not (has_en or has_ll):
-        accepted = "; ".join(f"{role}: {'/'.join(ALIASES[role])}" for role in _COORD_ROLES)
+        accepted = "; ".join(f"{role}: {'/'.join(ALIASES[role])}" for role in COORD_ROLES)
         raise ColumnError(
             f"no coordinate columns: found {', '.join(names)}; accepted (any case, units, "
             f"brackets, punctuation and GPS_/GNSS_ prefixes aside) {accepted}",
@@ -206,7 +214,8 @@ def _assign_roles(path, table, columns, *, coords_fixed=False):
     return {role: roles[role] for role in ROLES if role in roles}
 
 
-def _check_header(path, names, line):
+def check_header(path, names, line):
+    """Refuse a header whose names repeat (ignoring case, as GeoPackage does) or are empty."""
     seen = {}
     for name in names:
         key = name.lower()

@@ -45,8 +45,8 @@ from ..errors import ColumnError, FormatError, ValueRangeError
 from ..survey import ROLES
 from ._geonics import read_geonics
 from ._nmea import read_nmea
-from ._text import _read_delimited, _read_geosoft
-from ._vector import _read_vector
+from ._text import read_delimited, read_geosoft
+from ._vector import read_vector
 
 __all__ = ["read_survey", "FORMATS"]
 
@@ -142,7 +142,7 @@ def read_survey(path, *, crs=None, columns=None, progress=None, layer=None):
     fmt = _sniff(path, head)
     report(0.1)
     if fmt == "vector":
-        survey = _read_vector(path if regular else data, target, columns, layer, source=path)
+        survey = read_vector(path if regular else data, target, columns, layer, source=path)
     else:
         data = data if data is not None else _read_bytes(path)
         report(0.3)
@@ -151,9 +151,9 @@ def read_survey(path, *, crs=None, columns=None, progress=None, layer=None):
         elif fmt == "nmea":
             survey = read_nmea(path, _decode(path, data), target)
         elif fmt == "geosoft-xyz":
-            survey = _read_geosoft(path, _decode(path, data), target, columns)
+            survey = read_geosoft(path, _decode(path, data), target, columns)
         else:
-            survey = _read_delimited(path, _decode(path, data), target, columns)
+            survey = read_delimited(path, _decode(path, data), target, columns)
     if not regular:
         # the path cannot be read again to hash it: record the hash of the bytes read
         survey.source_sha256 = hashlib.sha256(raw if raw is not None else data).hexdigest()

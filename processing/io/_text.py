@@ -14,8 +14,8 @@ import numpy as np
 import pandas as pd
 
 from ..errors import ColumnError, FormatError
-from ._columns import _check_header
-from ._values import _MISSING_MARKERS, _build_survey
+from ._columns import check_header
+from ._values import MISSING_MARKERS, build_survey
 
 _COMMENT_RE = re.compile(r"^[ \t]*(?:#|//|%)", re.MULTILINE)
 _COMMA_NUMBER_RE = re.compile(r"\s*[-+]?\d+,\d+\s*")
@@ -123,7 +123,7 @@ class _Lines:
         return starts[record]
 
 
-def _read_delimited(path, text, crs, columns):
+def read_delimited(path, text, crs, columns):
     # lines of NUL bytes (blocks a logger never wrote) are blank while the layout is sniffed
     text, nul_lines = _blank_nul_lines(text) if "\x00" in text else (text, [])
     split = _Lines(text)
@@ -139,7 +139,7 @@ def _read_delimited(path, text, crs, columns):
     sample = [masked[i] for i in content[:20]]
     sep = _choose_separator(sample)
     names = _split_header(lines[header_index], sep)
-    _check_header(path, names, split.line(header_index))
+    check_header(path, names, split.line(header_index))
     decimal = "."
     if sep == ";" and len(content) > 1:
         # Decimal commas: some field is a number written with one, none with a point (a
@@ -200,7 +200,7 @@ def _read_delimited(path, text, crs, columns):
     def line_of(rows):
         return _data_line_numbers(split, header_index, rows)
 
-    return _build_survey(path, table, crs, columns, line_of, fmt="delimited", parse=True)
+    return build_survey(path, table, crs, columns, line_of, fmt="delimited", parse=True)
 
 
 #: The ``fix_problem`` of a row whose line held NUL bytes, as NMEA logs say it.
@@ -210,7 +210,7 @@ _NUL_PROBLEM = "NUL bytes"
 def _read_table(data, options, blank, decimal="."):
     """``pandas.read_csv`` of ``data``, with missing markers missing in columns of numbers only.
 
-    Cells in ``blank`` are missing everywhere; the markers of :data:`_MISSING_MARKERS`
+    Cells in ``blank`` are missing everywhere; the markers of :data:`MISSING_MARKERS`
     (``NA``, ``nan``, ``null``) only in a column of numbers, so that a target named "NA" or
     a note "null" stays text. Which columns hold numbers is judged on the first 1,000 rows,
     so that the file is read once; columns that turn out otherwise are read again.
@@ -221,7 +221,7 @@ def _read_table(data, options, blank, decimal="."):
 
     sample = read(nrows=1000, na_values=blank)
     numeric = {name for name in sample.columns if _holds_numbers(sample[name], decimal)}
-    markers = [*blank, *_MISSING_MARKERS]
+    markers = [*blank, *MISSING_MARKERS]
     table = read(na_values={n: markers if n in numeric else blank for n in sample.columns})
     text_after_all = [i for i, n in enumerate(table.columns) if n in numeric and _is_text(table[n])]
     if text_after_all:  # a marker there was text: read as written
@@ -233,7 +233,7 @@ def _read_table(data, options, blank, decimal="."):
         for i, n in enumerate(table.columns)
         if n not in numeric
         and _is_text(table[n])
-        and table[n].isin(_MISSING_MARKERS).any()
+        and table[n].isin(MISSING_MARKERS).any()
         and _holds_numbers(table[n], decimal)
     ]
     if numbers_after_all:  # numbers with markers after the first rows
@@ -256,7 +256,7 @@ def _holds_numbers(col, decimal="."):
         return bool(col.notna().any())
     if not _is_text(col):
         return False
-    others = col[~col.isin(_MISSING_MARKERS)].dropna().iloc[:1000].astype(str)
+    others = col[~col.isin(MISSING_MARKERS)].dropna().iloc[:1000].astype(str)
     if decimal != ".":
         others = others.str.replace(decimal, ".", regex=False)
     return len(others) > 0 and bool(pd.to_numeric(others, errors="coerce").notna().all())
@@ -395,7 +395,7 @@ def _data_line_numbers(split, header_index, rows):
 # --------------------------------------------------------------------------- Geosoft XYZ
 
 
-def _read_geosoft(path, text, crs, columns):
+def read_geosoft(path, text, crs, columns):
     lines = text.splitlines()
     header = None
     label = None
@@ -421,7 +421,7 @@ def _read_geosoft(path, text, crs, columns):
                     fix="add a header comment such as '/ X Y Z EM61' before the data",
                 )
             header_line, header = last_comment
-            _check_header(path, header, header_line)
+            check_header(path, header, header_line)
         data_lines.append(ln)
         data_numbers.append(i + 1)
         labels.append(label)
@@ -463,4 +463,4 @@ def _read_geosoft(path, text, crs, columns):
     def line_of(rows):
         return [data_numbers[int(r)] for r in rows]
 
-    return _build_survey(path, table, crs, columns, line_of, fmt="geosoft-xyz", parse=True)
+    return build_survey(path, table, crs, columns, line_of, fmt="geosoft-xyz", parse=True)

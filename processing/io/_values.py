@@ -1,6 +1,6 @@
 """Cell values of a read table: numbers, times, dummies and no-fix markers, and the Survey.
 
-:func:`_build_survey` turns a table read by any reader into a
+:func:`build_survey` turns a table read by any reader into a
 :class:`~processing.survey.Survey`: it assigns the roles, parses numbers and times, refuses
 infinite values and dummies, flags the rows without a fix and projects the coordinates.
 """
@@ -24,7 +24,7 @@ from ..crs import (
 )
 from ..errors import ColumnError, FormatError, ValueRangeError
 from ..survey import ATTITUDE_ROLES, ROLES, Survey
-from ._columns import _COORD_ROLES, _assign_roles
+from ._columns import COORD_ROLES, assign_roles
 from ._nmea import epoch_seconds
 
 _NUMERIC_ROLES = ("easting", "northing", "latitude", "longitude", "elevation") + (
@@ -39,7 +39,7 @@ DUMMY_MAGNITUDE = 1e30
 _TOD_RE = re.compile(r"^\s*(\d{1,2}):(\d{2})(?::(\d{2}(?:\.\d*)?))?\s*$")
 #: Cells that mean "no value" in a column of numbers (pandas' default markers), besides blank
 #: ones. In a column holding other text they are text: a target "NA", a note "null".
-_MISSING_MARKERS = frozenset(
+MISSING_MARKERS = frozenset(
     "#N/A|#N/A N/A|#NA|-1.#IND|-1.#QNAN|-NaN|-nan|1.#IND|1.#QNAN|<NA>|N/A|NA|NULL|NaN|None|"
     "n/a|nan|null".split("|")
 )
@@ -56,7 +56,7 @@ def _numeric_or_error(path, table, name, line_of, *, strict):
     counts = col.value_counts(dropna=True)
     distinct = pd.Series(counts.index, dtype=object)
     stripped = distinct.astype(str).str.strip()
-    filled = ((stripped != "") & ~stripped.isin(_MISSING_MARKERS)).to_numpy()  # "NA": no value
+    filled = ((stripped != "") & ~stripped.isin(MISSING_MARKERS)).to_numpy()  # "NA": no value
     is_text = filled & pd.to_numeric(distinct, errors="coerce").isna().to_numpy()
     n_present = int(counts.to_numpy()[filled].sum())
     n_bad = int(counts.to_numpy()[is_text].sum())
@@ -102,7 +102,7 @@ def _parse_time(path, table, name, line_of):
         return col.to_numpy(float)
     numeric = pd.to_numeric(col, errors="coerce")
     stripped = col.astype(str).str.strip()
-    present = col.notna() & (stripped != "") & ~stripped.isin(_MISSING_MARKERS)
+    present = col.notna() & (stripped != "") & ~stripped.isin(MISSING_MARKERS)
     if not (present & numeric.isna()).any():
         return numeric.to_numpy(float)
     text = col.astype(str).str.strip()
@@ -268,7 +268,7 @@ def _flag_fix_problems(table, problems):
     return flagged
 
 
-def _build_survey(path, table, crs, columns, line_of, *, fmt, parse, layer_crs=None):
+def build_survey(path, table, crs, columns, line_of, *, fmt, parse, layer_crs=None):
     table = table.reset_index(drop=True)
     if len(table) == 0:
         raise FormatError(
@@ -276,8 +276,8 @@ def _build_survey(path, table, crs, columns, line_of, *, fmt, parse, layer_crs=N
             path=path,
             fix="export the survey again with its data rows",
         )
-    roles = _assign_roles(path, table, columns, coords_fixed=fmt == "vector")
-    table.attrs["_coords"] = tuple(roles[r] for r in _COORD_ROLES if r in roles)
+    roles = assign_roles(path, table, columns, coords_fixed=fmt == "vector")
+    table.attrs["_coords"] = tuple(roles[r] for r in COORD_ROLES if r in roles)
     fixes = {}
     for role in _NUMERIC_ROLES:
         if role in roles:

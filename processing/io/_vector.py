@@ -10,11 +10,11 @@ import pyproj
 
 from ..crs import WGS84
 from ..errors import FormatError
-from ._columns import _COORD_ROLES
-from ._values import _build_survey
+from ._columns import COORD_ROLES
+from ._values import build_survey
 
 
-def _read_vector(path, crs, columns, layer=None, *, source=None):
+def read_vector(path, crs, columns, layer=None, *, source=None):
     if isinstance(path, bytes):
         # bytes from a pipe: GDAL reads a GeoPackage from a named file only (without warnings)
         import tempfile
@@ -22,7 +22,7 @@ def _read_vector(path, crs, columns, layer=None, *, source=None):
         with tempfile.TemporaryDirectory(prefix="cartgps-") as folder:
             copy = Path(folder) / "input.gpkg"
             copy.write_bytes(path)
-            survey = _read_vector(copy, crs, columns, layer, source=source)
+            survey = read_vector(copy, crs, columns, layer, source=source)
         survey.source = source
         return survey
     import pyogrio
@@ -76,7 +76,7 @@ def _read_vector(path, crs, columns, layer=None, *, source=None):
     if len(table) != n:
         table = pd.DataFrame(index=range(n))
     roles_in = dict(columns)
-    for role in _COORD_ROLES:
+    for role in COORD_ROLES:
         roles_in.pop(role, None)
     geo = layer_crs is not None and layer_crs.is_geographic
     coord = pd.DataFrame({"__lon__": x, "__lat__": y} if geo else {"__east__": x, "__north__": y})
@@ -93,7 +93,7 @@ def _read_vector(path, crs, columns, layer=None, *, source=None):
         work["__z__"] = np.where(empty, np.nan, z)
         roles_in["elevation"] = "__z__"
     # the geometry supplies the coordinates: attribute columns named X/Lat/... are carried only
-    survey = _build_survey(
+    survey = build_survey(
         where,
         work,
         crs,

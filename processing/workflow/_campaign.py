@@ -16,7 +16,7 @@ import numpy as np
 import pandas as pd
 
 from ..errors import OutputError, SurveyError
-from ..io._outputs import OutputLocationError, check_folder_writable, location_error, writing
+from ..io import OutputLocationError, check_folder_writable, location_error, writing
 from ._tasks import map_tasks
 
 __all__ = ["SURVEY_SUFFIXES", "INDEX_NAME", "expand_surveys", "process_campaign"]
@@ -100,9 +100,7 @@ def run_survey_task(task):
     message instead, and no GeoPackage is written for it.
     """
     from .._validation import check_layer_columns
-    from ..io import FIXES_COLUMNS
-    from ..io._export import write_geopackage
-    from ..io._readers import read_survey
+    from ..io import FIXES_COLUMNS, read_survey, write_geopackage
     from ._pipeline import process_survey
 
     options = dict(task.options)
@@ -120,7 +118,7 @@ def run_survey_task(task):
                 result.anomalies,
             )
         else:
-            from ..positioning._correction import correct
+            from ..positioning import correct
 
             keep = ("method", "antenna_height", "antenna_offset")
             correction = correct(survey, **{k: v for k, v in options.items() if k in keep})
@@ -226,7 +224,7 @@ def process_campaign(
     import geopandas
     import shapely
 
-    from ..io._export import GPKG_VERSION, write_provenance
+    from ..io import GPKG_VERSION, write_provenance
 
     paths = expand_surveys(surveys)
     out_dir = Path(out_dir)

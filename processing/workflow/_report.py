@@ -159,7 +159,7 @@ def plan_report(
     >>> print(plan.notes[2])  # doctest: +ELLIPSIS
     The magnetic channel `MAG` is gridded but not fitted: ...
     """
-    from ..anomalies._channels import guess_channels
+    from ..anomalies import guess_channels
     from ._pipeline import DEFAULT_SPACING, process_survey
 
     defaults = inspect.signature(process_survey).parameters
@@ -252,8 +252,8 @@ def process(survey, plan, *, progress=None):
     processing.workflow.ProcessResult
         ``parameters`` also holds ``antenna_height``, ``grid_only`` and ``notes``.
     """
-    from ..anomalies._gridding import grid
-    from ..positioning._correction import correct
+    from ..anomalies import grid
+    from ..positioning import correct
     from ._pipeline import ProcessResult, process_survey, remove_level
 
     arguments = plan.process_arguments()
@@ -403,7 +403,7 @@ def run_report(survey_path, out_dir, *, kernel_name="python3", notebook=None, **
             f"the report needs papermill and nbconvert ({err.name} is not installed)",
             fix="pip install 'cartgps[widgets]'",
         ) from err
-    from ..io._readers import read_survey
+    from ..io import read_survey
 
     survey_path = Path(survey_path).resolve()
     out_dir = Path(out_dir).resolve()
