@@ -101,7 +101,7 @@ def utm_series(n, seed=0, gaps=True):
 
 @pytest.mark.parametrize("order", [2, 6, 12])
 def test_linear_predictive_equals_a_polyfit_reference_at_utm_scale(order):
-    """The running sums of value x index cancelled: 15 cm off at 30k fixes before the fix."""
+    """Running sums of value x index cancel at UTM scale (15 cm off at 30k fixes): not used."""
     x = utm_series(40_000)
     ref = reference_linear_predictive(x, order)
     got = linear_predictive(x, order)
