@@ -114,8 +114,8 @@ def run(sim, **options):
 def main():
     """Score and time every survey, then print the means."""
     rows = []
-    # seeds 11-14 were tuned on in session 2, 15-18 were looked at in session 3 (fresh
-    # in session 2); 19-30 were not used while changing process_survey
+    # seeds 11-18 were seen while process_survey was developed, so only 19-30 measure how it
+    # does on surveys it has never met; both are printed so the gap between them shows
     noise = (1e-6, 1e-4, 1e-3, 1e-5)
     for seed, sigma2 in zip(range(11, 31), noise * 5, strict=True):
         sim = held_out_survey(seed, sigma2)
@@ -135,7 +135,7 @@ def main():
         print(rows[-1], flush=True)
     table = pd.DataFrame(rows)
     print(table.to_string(index=False))
-    parts = (("seeds 11-14", table[:4]), ("seeds 15-18", table[4:8]), ("fresh 19-30", table[8:]))
+    parts = (("seen 11-18", table[:8]), ("held out 19-30", table[8:]))
     for label, part in (*parts, ("all", table)):
         print(
             f"{label}: EMI {part.emi.mean():.2f}, mag {part.mag.mean():.2f}, "
