@@ -19,8 +19,8 @@ import time
 
 import numpy as np
 
-from processing.dipoles import _dipole as dipole
-from processing.dipoles import _dipole_fit as dipole_fit
+from processing import dipoles
+from processing.dipoles import _kernels
 
 N_POINTS = 200_000
 FIELD = dict(field_inclination=65.0, field_declination=-4.0)
@@ -59,7 +59,7 @@ def forward_benchmark(repeats=30):
         return direction[0] * b_e + direction[1] * b_n + direction[2] * b_u
 
     def ours():
-        return dipole.mag_anomaly(east, north, up, moment=moment, **target, **FIELD)
+        return dipoles.mag_anomaly(east, north, up, moment=moment, **target, **FIELD)
 
     flat = (east, north, up)
     args = (target["target_easting"], target["target_northing"], -target["depth"])
@@ -67,7 +67,7 @@ def forward_benchmark(repeats=30):
     out = np.empty(N_POINTS)
 
     def ours_serial_kernel():
-        dipole._mag_forward_serial(*flat, *args, out)
+        _kernels.mag_forward_serial(*flat, *args, out)
         return out
 
     reference = harmonica_total(True)
@@ -80,7 +80,7 @@ def forward_benchmark(repeats=30):
         "cartgps fused kernel, serial": timed(ours_serial_kernel, repeats),
     }
     emi = timed(
-        lambda: dipole.emi_response(
+        lambda: dipoles.emi_response(
             east, north, up, m1=10.0, m2=30.0, inclination=60.0, azimuth=20.0, **target
         ),
         repeats,
@@ -110,7 +110,7 @@ def patch():
 def fit_benchmark(repeats=10):
     east, north = patch()
     rng = np.random.default_rng(1)
-    emi_clean = dipole.emi_response(
+    emi_clean = dipoles.emi_response(
         east,
         north,
         0.4,
@@ -123,7 +123,7 @@ def fit_benchmark(repeats=10):
         azimuth=120.0,
     )
     emi_data = emi_clean + rng.normal(scale=0.005 * emi_clean.max(), size=emi_clean.shape)
-    mag_clean = dipole.mag_anomaly(
+    mag_clean = dipoles.mag_anomaly(
         east,
         north,
         0.3,
@@ -134,11 +134,9 @@ def fit_benchmark(repeats=10):
         **FIELD,
     )
     mag_data = mag_clean + rng.normal(scale=0.5, size=mag_clean.shape)
-    emi = timed(lambda: dipole_fit.fit_emi(east, north, 0.4, emi_data, n_starts=10), repeats)
-    mag = timed(
-        lambda: dipole_fit.fit_mag(east, north, 0.3, mag_data, n_starts=10, **FIELD), repeats
-    )
-    two = emi_clean + dipole.emi_response(
+    emi = timed(lambda: dipoles.fit_emi(east, north, 0.4, emi_data, n_starts=10), repeats)
+    mag = timed(lambda: dipoles.fit_mag(east, north, 0.3, mag_data, n_starts=10, **FIELD), repeats)
+    two = emi_clean + dipoles.emi_response(
         east,
         north,
         0.4,
@@ -151,8 +149,8 @@ def fit_benchmark(repeats=10):
         azimuth=0.0,
     )
     two = two + rng.normal(scale=0.005 * two.max(), size=two.shape)
-    multi = timed(lambda: dipole_fit.fit_multi("emi", east, north, 0.4, two, max_dipoles=3), 3)
-    fit = dipole_fit.fit_emi(east, north, 0.4, emi_data, n_starts=10)
+    multi = timed(lambda: dipoles.fit_multi("emi", east, north, 0.4, two, max_dipoles=3), 3)
+    fit = dipoles.fit_emi(east, north, 0.4, emi_data, n_starts=10)
     print(f"\nFits on a {east.size}-point patch (median / best; goal well under 100 ms)")
     rows = [
         (f"fit_emi, 10 random starts ({fit.n_starts} in all)", emi),

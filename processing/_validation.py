@@ -13,9 +13,77 @@ mistake (cm for m) or a typo, never a real set-up.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from .errors import ColumnError, SurveyError, ValueRangeError
+
+
+def check_number(name, value, *, low=None, high=None, low_open=False, unit="", fix=None):
+    """A finite float within [low, high] (``low_open`` excludes ``low``), or a ValueRangeError.
+
+    Parameters
+    ----------
+    name : str
+        The parameter's name, for the message.
+    value : object
+        What the caller passed.
+    low, high : float, optional
+        Bounds (``None``: unbounded on that side).
+    low_open : bool
+        Exclude ``low`` itself.
+    unit : str
+        Unit for the message, with its leading space (``" m"``).
+    fix : str, optional
+        The fix the message suggests (default: pass a number in the interval).
+
+    Returns
+    -------
+    float
+
+    Examples
+    --------
+    >>> check_number("depth", "0.5", low=0.0, low_open=True, unit=" m")
+    0.5
+    """
+    try:
+        number = float(value)
+    except (TypeError, ValueError):
+        raise ValueRangeError(
+            f"{name} must be a number{unit}, got {value!r}", fix=fix or f"pass {name} as a float"
+        ) from None
+    if not math.isfinite(number):
+        raise ValueRangeError(
+            f"{name} must be finite, got {number}", fix=fix or f"pass a finite {name}"
+        )
+    below = low is not None and (number <= low if low_open else number < low)
+    above = high is not None and number > high
+    if below or above:
+        left = "(" if low_open else "["
+        interval = f"{left}{'-inf' if low is None else low}, {'inf' if high is None else high}]"
+        raise ValueRangeError(
+            f"{name} must lie in {interval}{unit}, got {number}",
+            fix=fix or f"pass {name} within {interval}",
+        )
+    return number
+
+
+def check_option(name, value, valid):
+    """``value`` if it is one of ``valid``, else a ValueRangeError listing them.
+
+    Examples
+    --------
+    >>> check_option("kind", "emi", ("emi", "mag"))
+    'emi'
+    """
+    if value not in valid:
+        raise ValueRangeError(
+            f"{name} must be one of {', '.join(map(repr, valid))}, got {value!r}",
+            fix=f"pass {name}={valid[0]!r} or another listed value",
+        )
+    return value
+
 
 __all__ = [
     "ANTENNA_HEIGHT_RANGE",

@@ -1,4 +1,4 @@
-"""Tests of processing.dipoles._dipole (forward models, Jacobians) against independent references.
+"""Tests of processing.dipoles._forward (forward models, Jacobians) against independent references.
 
 References: harmonica's dipole_magnetic, a straightforward NumPy transcription of
 the formulas (no code shared with the module), textbook values, symmetries and
@@ -23,7 +23,7 @@ from processing.dipoles import (
     mag_anomaly_induced,
     mag_jacobian,
 )
-from processing.dipoles import _dipole as dipole
+from processing.dipoles import _forward as forward
 from processing.errors import ColumnError, SurveyError, ValueRangeError
 
 MU0_4PI = 1e-7
@@ -427,14 +427,14 @@ def test_fit_names_are_public_in_dipoles_and_not_forwarded():
     """The fits are public through processing.dipoles, and the forward-model module no longer
     forwards them (no module ``__getattr__``)."""
     import processing.dipoles as dipoles
-    from processing.dipoles import _dipole_fit as dipole_fit
+    from processing.dipoles import _background, _results, _single
 
-    assert dipoles.fit_emi is dipole_fit.fit_emi
-    assert dipoles.DipoleFit is dipole_fit.DipoleFit
-    assert dipoles.remove_background is dipole_fit.remove_background
+    assert dipoles.fit_emi is _single.fit_emi
+    assert dipoles.DipoleFit is _results.DipoleFit
+    assert dipoles.remove_background is _background.remove_background
     assert {"fit_emi", "fit_multi", "DipoleFit"} <= set(dipoles.__all__)
-    assert not hasattr(dipole, "fit_multi")
-    assert not hasattr(dipole, "__getattr__")
+    assert not hasattr(forward, "fit_multi")
+    assert not hasattr(forward, "__getattr__")
 
 
 def test_kernels_run_without_jit():

@@ -1,4 +1,4 @@
-"""Tests of processing.dipoles._dipole_fit: recovery of known targets and their uncertainties.
+"""Tests of the dipole fits (processing.dipoles._single, _multi, _joint): known targets.
 
 References: recovery of known parameters from synthetic data (Table 1 of the
 report), coverage of the true values by the reported uncertainties, the report's
@@ -12,6 +12,7 @@ import pytest
 from dipole_common import EMI_HEIGHT, FIELD, MAG_HEIGHT, TABLE_1, report_grid, unit_axis
 from scipy.interpolate import griddata
 
+from processing import dipoles
 from processing.dipoles import (
     BACKGROUND_METHODS,
     CRITERIA,
@@ -29,7 +30,6 @@ from processing.dipoles import (
     mag_anomaly,
     remove_background,
 )
-from processing.dipoles import _dipole_fit as dipole_fit
 from processing.errors import ColumnError, SurveyError, ValueRangeError
 
 # ---------------------------------------------------------------------------------
@@ -399,7 +399,7 @@ def test_option_constants():
     assert KINDS == ("emi", "mag")
     assert CRITERIA == ("bic", "aic")
     assert BACKGROUND_METHODS == ("median", "plane")
-    assert set(dipole_fit.__all__) >= {"fit_emi", "fit_mag", "fit_multi", "remove_background"}
+    assert set(dipoles.__all__) >= {"fit_emi", "fit_mag", "fit_multi", "remove_background"}
 
 
 def test_cancelling_flags_a_dipole_predicting_far_more_than_the_data():

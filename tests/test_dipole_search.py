@@ -1,6 +1,6 @@
-"""Tests of processing.dipoles._dipole_search: the linear parts at a trial position, and starts.
+"""Tests of processing.dipoles._search and _linear: linear parts at a trial position, starts.
 
-References: the forward models of processing.dipoles._dipole (the design matrices must
+References: the forward models of processing.dipoles._forward (the design matrices must
 reproduce them exactly), eigen-decomposition of a known tensor, and recovery of
 random noise-free targets and close pairs, whose global minimum is the truth.
 """
@@ -12,14 +12,16 @@ from processing.dipoles import (
     axisymmetric,
     best_tensor,
     candidates,
+    emi_response,
     fit_emi,
     fit_mag,
     joint_positions,
+    mag_anomaly,
     mag_design,
     refine_joint,
     tensor_design,
 )
-from processing.dipoles._dipole import _field_direction, emi_response, mag_anomaly
+from processing.dipoles._forward import field_direction
 
 FIELD = (65.0, 2.0)
 
@@ -76,7 +78,7 @@ def test_mag_design_reproduces_mag_anomaly():
     e, n = cart_patch()
     up = np.full(e.size, 0.3)
     moment = (0.2, -0.4, 0.3)
-    design = mag_design(e, n, up, [[0.1, -0.2, 0.6]], _field_direction(*FIELD))[0]
+    design = mag_design(e, n, up, [[0.1, -0.2, 0.6]], field_direction(*FIELD))[0]
     expected = mag_anomaly(
         e,
         n,
@@ -212,7 +214,7 @@ def test_joint_positions_find_close_pairs_from_offset_starts():
 def test_joint_positions_of_a_magnetic_pair_match_the_truth():
     e, n = cart_patch()
     up = np.full(e.size, 0.3)
-    direction = _field_direction(*FIELD)
+    direction = field_direction(*FIELD)
     moments = [(0.3, -0.2, 0.5), (-0.4, 0.1, 0.2)]
     truth = np.array([[-0.35, 0.1, 0.5], [0.35, -0.15, 0.8]])
     data = sum(

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 import pandas as pd
 
-from ..dipoles._dipole import emi_response, mag_anomaly
+from ..dipoles import emi_response, mag_anomaly
 from ._terrain import _to_world
 
 __all__ = [

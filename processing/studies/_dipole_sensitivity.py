@@ -93,8 +93,7 @@ def run_sensitivity_task(task):
     """
     from scipy.interpolate import griddata
 
-    from ..dipoles._dipole import emi_response, mag_anomaly
-    from ..dipoles._dipole_fit import fit_emi, fit_mag
+    from ..dipoles import emi_response, fit_emi, fit_mag, mag_anomaly
 
     m1, m2, theta, phi, depth = TABLE_1[task.simulation - 1]
     east, north = _perfect_grid()

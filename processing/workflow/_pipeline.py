@@ -339,7 +339,7 @@ def _fit_group(
     ``sd`` (per datum, all data) weights the fit of :data:`WEIGHTED_KINDS`. Returns
     the physical, clearly-above-noise dipoles within the window.
     """
-    from ..dipoles._dipole_fit import fit_seeded
+    from ..dipoles import fit_seeded
 
     if index.size < 30:
         return []
@@ -466,7 +466,7 @@ def _refine_close(kind, east, north, height, clean, level, fits, *, radius, sd, 
     position grids with their linear parts solved jointly. Chains of more than
     :data:`CLOSE_MAX` fits are left as they are (the search grows as their square).
     """
-    from ..dipoles._dipole_fit import cancelling, refine_joint
+    from ..dipoles import cancelling, refine_joint
 
     if len(fits) < 2:
         return list(fits)

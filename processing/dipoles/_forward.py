@@ -15,12 +15,8 @@ here is still the report's ``a = (sin θ cos φ, sin θ sin φ, cos θ)``, θ fr
 upward vertical and φ counter-clockwise from east; that page maps it to
 ``axis_inclination`` and ``axis_azimuth``.
 
-The public functions are thin validating wrappers around pure numba kernels;
-the kernels also run with ``NUMBA_DISABLE_JIT=1``.
-
-The fits (:class:`DipoleFit`, :func:`fit_emi`, :func:`fit_mag`, :func:`fit_multi`,
-:func:`remove_background`, ...) live in :mod:`processing.dipoles._dipole_fit`; both
-are public through :mod:`processing.dipoles`.
+The public functions are thin validating wrappers around the pure numba kernels of
+:mod:`processing.dipoles._kernels`.
 """
 
 from __future__ import annotations
@@ -28,12 +24,21 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import jit, prange
 
+from .._validation import check_number
 from ..errors import ColumnError, ValueRangeError
+from ._kernels import (
+    emi_forward_parallel,
+    emi_forward_serial,
+    emi_jacobian_jit,
+    mag_forward_parallel,
+    mag_forward_serial,
+    mag_jacobian_jit,
+)
 
 __all__ = [
     "EMI_PARAMETERS",
+    "KINDS",
     "MAG_PARAMETERS",
     "emi_jacobian",
     "emi_response",
@@ -41,6 +46,7 @@ __all__ = [
     "mag_anomaly_induced",
     "mag_jacobian",
 ]
+
 
 #: Parameters of one EMI dipole, in the order of Jacobian columns and covariances.
 EMI_PARAMETERS = (
@@ -52,6 +58,8 @@ EMI_PARAMETERS = (
     "inclination",
     "azimuth",
 )
+
+
 #: Parameters of one magnetic dipole, in the order of Jacobian columns and covariances.
 MAG_PARAMETERS = (
     "target_easting",
@@ -61,186 +69,32 @@ MAG_PARAMETERS = (
     "moment_n",
     "moment_u",
 )
+
+
 #: Valid range (degrees) of a target axis inclination from the upward vertical.
 INCLINATION_RANGE = (0.0, 180.0)
+
+
 #: Valid range (degrees) of a target azimuth, counter-clockwise from east.
 AZIMUTH_RANGE = (-360.0, 360.0)
+
+
 #: Valid range (degrees) of the Earth's field inclination, positive downward.
 FIELD_INCLINATION_RANGE = (-90.0, 90.0)
+
+
 #: Valid range (degrees) of the Earth's field declination, clockwise from north.
 FIELD_DECLINATION_RANGE = (-360.0, 360.0)
 
-#: μ0/4π in T·m/A: the kernels work in SI.
-_MU0_4PI = 1e-7
-#: The one conversion at the output, T -> nT, folded into the last multiplication.
-_NT_PER_TESLA = 1e9
+
 #: Below this many points the serial kernels win over thread start-up.
 _PARALLEL_THRESHOLD = 20_000
-_NAMES = {"emi": EMI_PARAMETERS, "mag": MAG_PARAMETERS}
 
 
-# --------------------------------------------------------------------------------------
-# Kernels: plain loops over sensors, one target, SI units, radians. Each also runs as
-# plain Python under NUMBA_DISABLE_JIT=1 (prange is then range).
-# --------------------------------------------------------------------------------------
+PARAMETER_NAMES = {"emi": EMI_PARAMETERS, "mag": MAG_PARAMETERS}
 
 
-def _emi_forward_kernel(easting, northing, upward, te, tn, tu, m1, m2, ax, ay, az, out):
-    """EMI response hᵀMh at every sensor into ``out``; returns the count of non-finite values."""
-    bad = 0
-    dm = m2 - m1
-    for i in prange(easting.size):
-        re = easting[i] - te
-        rn = northing[i] - tn
-        ru = upward[i] - tu
-        inv_r2 = 1.0 / (re * re + rn * rn + ru * ru)
-        inv_r3 = inv_r2 * math.sqrt(inv_r2)
-        c = 3.0 * ru * inv_r2
-        he = c * re * inv_r3
-        hn = c * rn * inv_r3
-        hu = (c * ru - 1.0) * inv_r3
-        ah = ax * he + ay * hn + az * hu
-        value = m1 * (he * he + hn * hn + hu * hu) + dm * ah * ah
-        out[i] = value
-        if not math.isfinite(value):
-            bad += 1
-    return bad
-
-
-def _mag_forward_kernel(easting, northing, upward, te, tn, tu, me, mn, mu, fe, fn, fu, out):
-    """Total-field anomaly (nT) at every sensor into ``out``; returns the non-finite count.
-
-    One fused pass: the field is projected on the main-field direction while the
-    distance terms are in registers, instead of storing three components and
-    projecting them afterwards.
-    """
-    bad = 0
-    mf = me * fe + mn * fn + mu * fu
-    for i in prange(easting.size):
-        re = easting[i] - te
-        rn = northing[i] - tn
-        ru = upward[i] - tu
-        inv_r2 = 1.0 / (re * re + rn * rn + ru * ru)
-        inv_r3 = inv_r2 * math.sqrt(inv_r2)
-        mr = me * re + mn * rn + mu * ru
-        fr = fe * re + fn * rn + fu * ru
-        tesla = _MU0_4PI * inv_r3 * (3.0 * mr * fr * inv_r2 - mf)
-        value = tesla * _NT_PER_TESLA
-        out[i] = value
-        if not math.isfinite(value):
-            bad += 1
-    return bad
-
-
-def _emi_jacobian_kernel(easting, northing, upward, params, value, jac, column):
-    """Add one EMI dipole's response to ``value`` and write its 7 Jacobian columns.
-
-    ``params`` is (target_easting, target_northing, depth, m1, m2, θ, φ) with the
-    angles in radians; the columns go to ``jac[:, column:column + 7]``.
-    """
-    te, tn, depth, m1, m2, theta, phi = (
-        params[0],
-        params[1],
-        params[2],
-        params[3],
-        params[4],
-        params[5],
-        params[6],
-    )
-    st, ct = math.sin(theta), math.cos(theta)
-    sp, cp = math.sin(phi), math.cos(phi)
-    ax, ay, az = st * cp, st * sp, ct
-    # da/dθ and da/dφ
-    tx, ty, tz = ct * cp, ct * sp, -st
-    px, py = -st * sp, st * cp
-    dm = m2 - m1
-    for i in range(easting.size):
-        re = easting[i] - te
-        rn = northing[i] - tn
-        ru = upward[i] + depth
-        inv_r2 = 1.0 / (re * re + rn * rn + ru * ru)
-        inv_r3 = inv_r2 * math.sqrt(inv_r2)
-        inv_r5 = inv_r3 * inv_r2
-        inv_r7 = inv_r5 * inv_r2
-        c = 3.0 * ru * inv_r2
-        he = c * re * inv_r3
-        hn = c * rn * inv_r3
-        hu = (c * ru - 1.0) * inv_r3
-        hh = he * he + hn * hn + hu * hu
-        ah = ax * he + ay * hn + az * hu
-        value[i] += m1 * hh + dm * ah * ah
-        # dV/dr = 2 (Mh)ᵀ dh/dr with g = Mh
-        ge = m1 * he + dm * ah * ax
-        gn = m1 * hn + dm * ah * ay
-        gu = m1 * hu + dm * ah * az
-        gr = ge * re + gn * rn + gu * ru
-        common = 15.0 * gr * ru * inv_r7
-        d_re = 2.0 * (3.0 * (ge * ru + gu * re) * inv_r5 - common * re)
-        d_rn = 2.0 * (3.0 * (gn * ru + gu * rn) * inv_r5 - common * rn)
-        d_ru = 2.0 * (3.0 * (2.0 * gu * ru + gr) * inv_r5 - common * ru)
-        # r = sensor - target, target upward = -depth
-        jac[i, column] = -d_re
-        jac[i, column + 1] = -d_rn
-        jac[i, column + 2] = d_ru
-        jac[i, column + 3] = hh - ah * ah
-        jac[i, column + 4] = ah * ah
-        jac[i, column + 5] = 2.0 * dm * ah * (tx * he + ty * hn + tz * hu)
-        jac[i, column + 6] = 2.0 * dm * ah * (px * he + py * hn)
-
-
-def _mag_jacobian_kernel(easting, northing, upward, params, direction, value, jac, column):
-    """Add one magnetic dipole's anomaly (nT) to ``value`` and write its 6 Jacobian columns.
-
-    ``params`` is (target_easting, target_northing, depth, moment_e, moment_n,
-    moment_u); ``direction`` is the unit vector of the main field (east, north, up).
-    """
-    te, tn, depth = params[0], params[1], params[2]
-    me, mn, mu = params[3], params[4], params[5]
-    fe, fn, fu = direction[0], direction[1], direction[2]
-    mf = me * fe + mn * fn + mu * fu
-    scale = _MU0_4PI * _NT_PER_TESLA
-    for i in range(easting.size):
-        re = easting[i] - te
-        rn = northing[i] - tn
-        ru = upward[i] + depth
-        inv_r2 = 1.0 / (re * re + rn * rn + ru * ru)
-        inv_r3 = inv_r2 * math.sqrt(inv_r2)
-        inv_r5 = inv_r3 * inv_r2
-        mr = me * re + mn * rn + mu * ru
-        fr = fe * re + fn * rn + fu * ru
-        value[i] += scale * (3.0 * mr * fr * inv_r5 - mf * inv_r3)
-        common = 15.0 * mr * fr * inv_r5 * inv_r2 - 3.0 * mf * inv_r5
-        d_re = scale * (3.0 * (me * fr + fe * mr) * inv_r5 - common * re)
-        d_rn = scale * (3.0 * (mn * fr + fn * mr) * inv_r5 - common * rn)
-        d_ru = scale * (3.0 * (mu * fr + fu * mr) * inv_r5 - common * ru)
-        jac[i, column] = -d_re
-        jac[i, column + 1] = -d_rn
-        jac[i, column + 2] = d_ru
-        # linear in the moment: the field kernel projected on the main field
-        jac[i, column + 3] = scale * (3.0 * fr * re * inv_r5 - fe * inv_r3)
-        jac[i, column + 4] = scale * (3.0 * fr * rn * inv_r5 - fn * inv_r3)
-        jac[i, column + 5] = scale * (3.0 * fr * ru * inv_r5 - fu * inv_r3)
-
-
-_emi_forward_serial = jit(nopython=True, error_model="numpy", cache=True)(_emi_forward_kernel)
-_emi_forward_parallel = jit(nopython=True, parallel=True, error_model="numpy", cache=True)(
-    _emi_forward_kernel
-)
-_mag_forward_serial = jit(nopython=True, error_model="numpy", cache=True)(_mag_forward_kernel)
-_mag_forward_parallel = jit(nopython=True, parallel=True, error_model="numpy", cache=True)(
-    _mag_forward_kernel
-)
-# Fits work on patches of a few hundred points: serial kernels, no thread start-up.
-_emi_jacobian_jit = jit(nopython=True, error_model="numpy", cache=True)(_emi_jacobian_kernel)
-_mag_jacobian_jit = jit(nopython=True, error_model="numpy", cache=True)(_mag_jacobian_kernel)
-
-
-# --------------------------------------------------------------------------------------
-# Validation
-# --------------------------------------------------------------------------------------
-
-
-def _sensors(easting, northing, upward):
+def sensor_arrays(easting, northing, upward):
     """Broadcast the sensor coordinates to one shape; return (shape, three 1-D float arrays)."""
     arrays = []
     for name, values in (("easting", easting), ("northing", northing), ("upward", upward)):
@@ -281,32 +135,8 @@ def _check_finite_arrays(arrays, names):
             )
 
 
-def _number(name, value, *, low=None, high=None, low_open=False, unit="", fix=None):
-    """A finite float within [low, high] (``low_open`` excludes ``low``)."""
-    try:
-        number = float(value)
-    except (TypeError, ValueError):
-        raise ValueRangeError(
-            f"{name} must be a number{unit}, got {value!r}", fix=fix or f"pass {name} as a float"
-        ) from None
-    if not math.isfinite(number):
-        raise ValueRangeError(
-            f"{name} must be finite, got {number}", fix=fix or f"pass a finite {name}"
-        )
-    below = low is not None and (number <= low if low_open else number < low)
-    above = high is not None and number > high
-    if below or above:
-        left = "(" if low_open else "["
-        interval = f"{left}{'-inf' if low is None else low}, {'inf' if high is None else high}]"
-        raise ValueRangeError(
-            f"{name} must lie in {interval}{unit}, got {number}",
-            fix=fix or f"pass {name} within {interval}",
-        )
-    return number
-
-
 def _depth(value):
-    return _number(
+    return check_number(
         "depth",
         value,
         low=0.0,
@@ -317,29 +147,20 @@ def _depth(value):
 
 
 def _axis(inclination, azimuth):
-    theta = math.radians(_number("inclination", inclination, low=0.0, high=180.0, unit=" deg"))
-    phi = math.radians(_number("azimuth", azimuth, low=-360.0, high=360.0, unit=" deg"))
+    theta = math.radians(check_number("inclination", inclination, low=0.0, high=180.0, unit=" deg"))
+    phi = math.radians(check_number("azimuth", azimuth, low=-360.0, high=360.0, unit=" deg"))
     return (math.sin(theta) * math.cos(phi), math.sin(theta) * math.sin(phi), math.cos(theta))
 
 
-def _field_direction(field_inclination, field_declination):
+def field_direction(field_inclination, field_declination):
     """Unit vector (east, north, up) of the main field; inclination positive downward."""
     inc = math.radians(
-        _number("field_inclination", field_inclination, low=-90.0, high=90.0, unit=" deg")
+        check_number("field_inclination", field_inclination, low=-90.0, high=90.0, unit=" deg")
     )
     dec = math.radians(
-        _number("field_declination", field_declination, low=-360.0, high=360.0, unit=" deg")
+        check_number("field_declination", field_declination, low=-360.0, high=360.0, unit=" deg")
     )
     return np.array([math.cos(inc) * math.sin(dec), math.cos(inc) * math.cos(dec), -math.sin(inc)])
-
-
-def _option(name, value, valid):
-    if value not in valid:
-        raise ValueRangeError(
-            f"{name} must be one of {', '.join(map(repr, valid))}, got {value!r}",
-            fix=f"pass {name}={valid[0]!r} or another listed value",
-        )
-    return value
 
 
 def _run_forward(serial, parallel, flat, args, shape):
@@ -354,11 +175,6 @@ def _run_forward(serial, parallel, flat, args, shape):
             fix="check depth and the sensor heights (upward)",
         )
     return out.reshape(shape)
-
-
-# --------------------------------------------------------------------------------------
-# Forward models
-# --------------------------------------------------------------------------------------
 
 
 def emi_response(
@@ -407,19 +223,19 @@ def emi_response(
     ...                    depth=1.0, m1=5.0, m2=5.0, inclination=0.0, azimuth=0.0))
     20.0
     """
-    shape, flat = _sensors(easting, northing, upward)
+    shape, flat = sensor_arrays(easting, northing, upward)
     ax, ay, az = _axis(inclination, azimuth)
     args = (
-        _number("target_easting", target_easting, unit=" m"),
-        _number("target_northing", target_northing, unit=" m"),
+        check_number("target_easting", target_easting, unit=" m"),
+        check_number("target_northing", target_northing, unit=" m"),
         -_depth(depth),
-        _number("m1", m1),
-        _number("m2", m2),
+        check_number("m1", m1),
+        check_number("m2", m2),
         ax,
         ay,
         az,
     )
-    return _run_forward(_emi_forward_serial, _emi_forward_parallel, flat, args, shape)
+    return _run_forward(emi_forward_serial, emi_forward_parallel, flat, args, shape)
 
 
 def mag_anomaly(
@@ -471,17 +287,17 @@ def mag_anomaly(
     ...       field_declination=0.0)), 9)
     200.0
     """
-    shape, flat = _sensors(easting, northing, upward)
+    shape, flat = sensor_arrays(easting, northing, upward)
     moment = np.asarray(moment, dtype=np.float64)
     if moment.shape != (3,) or not np.all(np.isfinite(moment)):
         raise ValueRangeError(
             f"moment must be 3 finite numbers (east, north, up) in A·m², got {moment.tolist()}",
             fix="pass moment=(moment_e, moment_n, moment_u)",
         )
-    fe, fn, fu = _field_direction(field_inclination, field_declination)
+    fe, fn, fu = field_direction(field_inclination, field_declination)
     args = (
-        _number("target_easting", target_easting, unit=" m"),
-        _number("target_northing", target_northing, unit=" m"),
+        check_number("target_easting", target_easting, unit=" m"),
+        check_number("target_northing", target_northing, unit=" m"),
         -_depth(depth),
         moment[0],
         moment[1],
@@ -490,7 +306,7 @@ def mag_anomaly(
         fn,
         fu,
     )
-    return _run_forward(_mag_forward_serial, _mag_forward_parallel, flat, args, shape)
+    return _run_forward(mag_forward_serial, mag_forward_parallel, flat, args, shape)
 
 
 def mag_anomaly_induced(
@@ -540,7 +356,7 @@ def mag_anomaly_induced(
     200.0
     """
     axis = _axis(inclination, azimuth)
-    amplitude = _number("amplitude", amplitude, unit=" A·m²")
+    amplitude = check_number("amplitude", amplitude, unit=" A·m²")
     return mag_anomaly(
         easting,
         northing,
@@ -554,20 +370,15 @@ def mag_anomaly_induced(
     )
 
 
-# --------------------------------------------------------------------------------------
-# Jacobians
-# --------------------------------------------------------------------------------------
-
-
 def _jacobian(kind, flat, shape, params, direction=None):
     n = flat[0].size
-    size = len(_NAMES[kind])
+    size = len(PARAMETER_NAMES[kind])
     value = np.zeros(n)
     jac = np.empty((n, size))
     if kind == "emi":
-        _emi_jacobian_jit(*flat, params, value, jac, 0)
+        emi_jacobian_jit(*flat, params, value, jac, 0)
     else:
-        _mag_jacobian_jit(*flat, params, direction, value, jac, 0)
+        mag_jacobian_jit(*flat, params, direction, value, jac, 0)
     if not np.all(np.isfinite(value)):
         _check_finite_arrays(flat, ("easting", "northing", "upward"))
         raise ValueRangeError(
@@ -616,15 +427,15 @@ def emi_jacobian(
     >>> jac.shape
     (2, 7)
     """
-    shape, flat = _sensors(easting, northing, upward)
+    shape, flat = sensor_arrays(easting, northing, upward)
     _axis(inclination, azimuth)
     params = np.array(
         [
-            _number("target_easting", target_easting, unit=" m"),
-            _number("target_northing", target_northing, unit=" m"),
+            check_number("target_easting", target_easting, unit=" m"),
+            check_number("target_northing", target_northing, unit=" m"),
             _depth(depth),
-            _number("m1", m1),
-            _number("m2", m2),
+            check_number("m1", m1),
+            check_number("m2", m2),
             math.radians(inclination),
             math.radians(azimuth),
         ]
@@ -668,7 +479,7 @@ def mag_jacobian(
     >>> round(float(jac[2]), 6)  # d(anomaly)/d(depth) = -3 · 200 nT / 1 m
     -600.0
     """
-    shape, flat = _sensors(easting, northing, upward)
+    shape, flat = sensor_arrays(easting, northing, upward)
     moment = np.asarray(moment, dtype=np.float64)
     if moment.shape != (3,) or not np.all(np.isfinite(moment)):
         raise ValueRangeError(
@@ -677,11 +488,15 @@ def mag_jacobian(
         )
     params = np.array(
         [
-            _number("target_easting", target_easting, unit=" m"),
-            _number("target_northing", target_northing, unit=" m"),
+            check_number("target_easting", target_easting, unit=" m"),
+            check_number("target_northing", target_northing, unit=" m"),
             _depth(depth),
             *moment,
         ]
     )
-    direction = _field_direction(field_inclination, field_declination)
+    direction = field_direction(field_inclination, field_declination)
     return _jacobian("mag", flat, shape, params, direction)
+
+
+#: Sensor models that the fitters and :func:`remove_background` know.
+KINDS = ("emi", "mag")

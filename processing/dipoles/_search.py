@@ -1,24 +1,15 @@
 """Dipole positions by grid search with the linear parameters solved exactly: fit starts.
 
-Both dipole models are linear in all but the target position: the magnetic
-anomaly in the moment's three components, the EMI response in the six entries of
-a general polarisability tensor. So at any trial position the best linear part
-is one small least-squares solve, and a grid over positions alone (three
-unknowns) finds the global basin cheaply; the local fits of
-:mod:`processing.dipoles._dipole_fit` then start there.
-
-An EM61-style response is ``h(r)ᵀ M h(r)`` (see :func:`processing.dipoles.emi_response`).
-For a fixed target position it is *linear* in the six independent entries of the
-symmetric tensor ``M``, so the best tensor at any trial position is one 6 × 6
-least-squares solve. Searching positions only (three unknowns) on a grid, then
-reducing the best tensor to the report's axisymmetric form ``m1·I + (m2 − m1)·a aᵀ``
-by its eigenvectors, lands the nonlinear fit in the global basin: searching the
-axis angles directly does not, because where ``m2 ≈ m1`` the cost is flat in the
-angles and a local solver stalls on a sphere-like or plate-like false minimum
-(the standard remedy in UXO EMI inversion, e.g. Pasion & Oldenburg's tensor fits).
+A grid over positions alone (three unknowns per dipole), with the linear part solved
+exactly at each trial (:mod:`processing.dipoles._linear`), finds the global basin
+cheaply; the local fits then start there. Searching the axis angles directly does
+not, because where ``m2 ≈ m1`` the cost is flat in the angles and a local solver
+stalls on a sphere-like or plate-like false minimum.
 
 :func:`joint_positions` does the same for several dipoles at once (close pairs):
 positions on grids, every dipole's linear part solved jointly at each trial.
+
+Conventions (axes, units): ``docs/conventions.md``.
 """
 
 from __future__ import annotations
@@ -29,287 +20,18 @@ import numpy as np
 from numba import jit, prange
 from scipy.optimize import least_squares
 
-from ._dipole import _MU0_4PI, _NT_PER_TESLA
+from ._linear import axisymmetric, cholesky_solve, linear_design, linear_fit, tensor_matrix
 
-__all__ = [
-    "SEARCH_DEPTHS",
-    "axisymmetric",
-    "best_tensor",
-    "candidates",
-    "joint_positions",
-    "mag_design",
-    "tensor_design",
-]
+__all__ = ["SEARCH_DEPTHS", "candidates", "joint_positions"]
+
 
 #: Trial depths (m) of the grid search: steps of about 30 % (the local refinement
 #: that follows settles the depth).
 SEARCH_DEPTHS = tuple(float(d) for d in np.geomspace(0.05, 3.0, 16))
-#: μ0/4π in nT·m³/(A·m²): a unit moment's field scale.
-_NT_PER_M3 = _MU0_4PI * _NT_PER_TESLA
+
+
 #: Distinct best cells of :func:`joint_positions`' pair grid that are refined.
 PAIR_STARTS = 6
-
-
-def tensor_design(easting, northing, upward, target):
-    """Design matrices of the six tensor entries at many trial positions.
-
-    Parameters
-    ----------
-    easting, northing, upward : ndarray
-        Sensor positions (m), shape (n,).
-    target : ndarray
-        Trial positions (easting, northing, depth) in metres, shape (m, 3).
-
-    Returns
-    -------
-    ndarray
-        Shape (m, n, 6): the response per unit ``Mxx, Myy, Mzz, Mxy, Mxz, Myz``.
-
-    Examples
-    --------
-    A unit isotropic tensor (``Mxx = Myy = Mzz = 1``) gives |h|², i.e. m1 = m2 = 1:
-
-    >>> from processing.dipoles import emi_response
-    >>> a = tensor_design(np.array([0.3]), np.array([0.1]), np.array([0.4]),
-    ...                   np.array([[0.0, 0.0, 0.5]]))
-    >>> bool(np.isclose(a[0, 0, :3].sum(), emi_response(0.3, 0.1, 0.4, target_easting=0.0,
-    ...      target_northing=0.0, depth=0.5, m1=1, m2=1, inclination=0, azimuth=0)))
-    True
-    """
-    target = np.atleast_2d(np.asarray(target, float))
-    rx = easting[None, :] - target[:, 0:1]
-    ry = northing[None, :] - target[:, 1:2]
-    rz = upward[None, :] + target[:, 2:3]
-    r2 = rx * rx + ry * ry + rz * rz
-    inv3 = r2**-1.5
-    # h = (3 r (r·z) / r² − z) / r³
-    hx = 3.0 * rx * rz / r2 * inv3
-    hy = 3.0 * ry * rz / r2 * inv3
-    hz = (3.0 * rz * rz / r2 - 1.0) * inv3
-    return np.stack([hx * hx, hy * hy, hz * hz, 2 * hx * hy, 2 * hx * hz, 2 * hy * hz], axis=-1)
-
-
-def mag_design(easting, northing, upward, target, direction):
-    """Design matrices of the moment's (east, north, up) components at trial positions.
-
-    The total-field anomaly (nT) per unit moment (A·m²) of :func:`processing.dipoles.mag_anomaly`:
-    ``μ0/4π · (3 (F·r̂) r̂ − F) / r³`` with ``F`` the main-field unit vector.
-
-    Parameters
-    ----------
-    easting, northing, upward : ndarray
-        Sensor positions (m), shape (n,).
-    target : ndarray
-        Trial positions (easting, northing, depth) in metres, shape (m, 3).
-    direction : ndarray
-        Main-field unit vector (east, north, up).
-
-    Returns
-    -------
-    ndarray
-        Shape (m, n, 3).
-
-    Examples
-    --------
-    >>> from processing.dipoles._dipole import _field_direction, mag_anomaly
-    >>> a = mag_design(np.array([0.3]), np.array([0.1]), np.array([0.3]),
-    ...                np.array([[0.0, 0.0, 0.5]]), _field_direction(65.0, 2.0))
-    >>> bool(np.isclose(a[0, 0] @ [0.2, -0.1, 0.4], mag_anomaly(0.3, 0.1, 0.3,
-    ...      target_easting=0.0, target_northing=0.0, depth=0.5, moment=(0.2, -0.1, 0.4),
-    ...      field_inclination=65.0, field_declination=2.0)))
-    True
-    """
-    target = np.atleast_2d(np.asarray(target, float))
-    r = np.stack(
-        [
-            easting[None, :] - target[:, 0:1],
-            northing[None, :] - target[:, 1:2],
-            upward[None, :] + target[:, 2:3],
-        ],
-        axis=-1,
-    )
-    distance = np.sqrt(np.einsum("mnk,mnk->mn", r, r))
-    unit = r / distance[..., None]
-    along = np.einsum("mnk,k->mn", unit, direction)
-    scale = _NT_PER_M3 / distance**3
-    return scale[..., None] * (3.0 * along[..., None] * unit - direction[None, None, :])
-
-
-def _normal_kernel(
-    easting, northing, upward, data, weights, target, direction, held, gram, rhs, cross
-):
-    """Normal equations of the linear part at every trial position, without the design.
-
-    ``direction`` of length 3 selects the magnetic columns; of length 0, the EMI
-    tensor's six. Writes ``gram`` (m, k, k) and ``rhs`` (m, k), and ``cross``
-    (m, k, q): the weighted products with ``held`` (n, q), the design columns of
-    dipoles solved jointly with the trial one.
-    """
-    k = rhs.shape[1]
-    q = held.shape[1]
-    for t in prange(target.shape[0]):
-        row = np.empty(k)
-        for i in range(easting.size):
-            rx = easting[i] - target[t, 0]
-            ry = northing[i] - target[t, 1]
-            rz = upward[i] + target[t, 2]
-            r2 = rx * rx + ry * ry + rz * rz
-            inv3 = 1.0 / (r2 * math.sqrt(r2))
-            if k == 6:
-                hx = 3.0 * rx * rz / r2 * inv3
-                hy = 3.0 * ry * rz / r2 * inv3
-                hz = (3.0 * rz * rz / r2 - 1.0) * inv3
-                row[0], row[1], row[2] = hx * hx, hy * hy, hz * hz
-                row[3], row[4], row[5] = 2 * hx * hy, 2 * hx * hz, 2 * hy * hz
-            else:
-                r = math.sqrt(r2)
-                along = (rx * direction[0] + ry * direction[1] + rz * direction[2]) / r
-                scale = _NT_PER_M3 * inv3
-                row[0] = scale * (3.0 * along * rx / r - direction[0])
-                row[1] = scale * (3.0 * along * ry / r - direction[1])
-                row[2] = scale * (3.0 * along * rz / r - direction[2])
-            w = weights[i] * weights[i]
-            for a in range(k):
-                rhs[t, a] += w * row[a] * data[i]
-                for b in range(q):
-                    cross[t, a, b] += w * row[a] * held[i, b]
-                for b in range(a, k):
-                    gram[t, a, b] += w * row[a] * row[b]
-        for a in range(k):
-            for b in range(a):
-                gram[t, a, b] = gram[t, b, a]
-
-
-_normal_jit = jit(nopython=True, parallel=True, error_model="numpy", cache=True)(_normal_kernel)
-
-
-def _scaled_solve(gram, rhs):
-    """Batched least-squares coefficients from normal equations, columns scaled first.
-
-    ``gram`` (m, k, k), ``rhs`` (m, k). Returns (coefficients (m, k), explained (m,)),
-    with ``explained`` the drop in the residual sum of squares.
-    """
-    k = rhs.shape[-1]
-    norms = np.sqrt(np.einsum("mkk->mk", gram))
-    norms[norms == 0] = 1.0
-    scaled = gram / (norms[:, :, None] * norms[:, None, :]) + 1e-10 * np.eye(k)[None]
-    coef = np.linalg.solve(scaled, (rhs / norms)[..., None])[..., 0]
-    return coef / norms, np.einsum("mk,mk->m", coef, rhs / norms)
-
-
-def _linear_fit(easting, northing, upward, data, weights, target, direction, held=None):
-    """Best linear part and its residual sum of squares at every trial position.
-
-    ``direction`` None: the EMI tensor's six entries; else the magnetic moment's
-    three. ``held`` (n, q), optional: design columns of other dipoles, solved
-    jointly at every trial position. Returns (coefficients (m, k + q), rss (m,)).
-    """
-    k = 6 if direction is None else 3
-    w = np.ones(data.size) if weights is None else np.asarray(weights, float)
-    held = np.zeros((data.size, 0)) if held is None else np.ascontiguousarray(held, float)
-    q = held.shape[1]
-    m = len(target)
-    gram = np.zeros((m, k + q, k + q))
-    rhs = np.zeros((m, k + q))
-    cross = np.zeros((m, k, q))
-    inner = np.zeros((m, k, k))
-    _normal_jit(
-        easting,
-        northing,
-        upward,
-        data,
-        w,
-        np.ascontiguousarray(target, float),
-        np.zeros(0) if direction is None else np.asarray(direction, float),
-        held,
-        inner,
-        rhs[:, :k],
-        cross,
-    )
-    gram[:, :k, :k] = inner
-    if q:
-        weighted = held * (w * w)[:, None]
-        gram[:, :k, k:] = cross
-        gram[:, k:, :k] = cross.transpose(0, 2, 1)
-        gram[:, k:, k:] = held.T @ weighted
-        rhs[:, k:] = weighted.T @ data
-    coef, drop = _scaled_solve(gram, rhs)
-    wd = w * data
-    return coef, np.maximum(float(wd @ wd) - drop, 0.0)
-
-
-def best_tensor(easting, northing, upward, data, target, weights=None):
-    """Best tensor (3 × 3, mV·m⁶) and residual sum of squares at one trial position.
-
-    Examples
-    --------
-    >>> from processing.dipoles import emi_response
-    >>> e, n = np.meshgrid(np.linspace(-1, 1, 21), np.linspace(-1, 1, 41))
-    >>> e, n = e.ravel(), n.ravel(); up = np.full(e.size, 0.4)
-    >>> d = emi_response(e, n, up, target_easting=0.1, target_northing=0.0, depth=0.6,
-    ...                  m1=5.0, m2=30.0, inclination=90.0, azimuth=0.0)
-    >>> m, rss = best_tensor(e, n, up, d, (0.1, 0.0, 0.6))
-    >>> np.round(np.diag(m), 6).tolist(), bool(rss < 1e-9 * (d @ d))
-    ([30.0, 5.0, 5.0], True)
-    """
-    coef, rss = _linear_fit(
-        np.asarray(easting, float),
-        np.asarray(northing, float),
-        np.asarray(upward, float),
-        np.asarray(data, float),
-        weights,
-        np.atleast_2d(np.asarray(target, float)),
-        None,
-    )
-    return _matrix(coef[0]), float(rss[0])
-
-
-def _matrix(c):
-    xx, yy, zz, xy, xz, yz = c
-    return np.array([[xx, xy, xz], [xy, yy, yz], [xz, yz, zz]])
-
-
-def axisymmetric(tensor):
-    """The report's (m1, m2, inclination, azimuth) nearest a tensor: axial and plate-like.
-
-    The axis is the eigenvector whose eigenvalue stands apart: the largest for a
-    rod-like (axial, m2 > m1) reading, the smallest for a plate-like one; ``m1`` is
-    the mean of the other two. Negative eigenvalues (noise) are clipped at zero.
-
-    Returns
-    -------
-    list of (m1, m2, inclination, azimuth)
-        The axial reading first, then the plate-like one; angles in radians.
-
-    Examples
-    --------
-    >>> readings = axisymmetric(np.diag([4.0, 4.0, 20.0]))
-    >>> [round(float(x), 6) for x in readings[0]]
-    [4.0, 20.0, 0.0, 0.0]
-    """
-    values, vectors = np.linalg.eigh(0.5 * (tensor + tensor.T))
-    values = np.clip(values, 0.0, None)
-    out = []
-    for axis_index, others in ((2, (0, 1)), (0, (1, 2))):
-        a = vectors[:, axis_index]
-        if a[2] < 0:
-            a = -a
-        out.append(
-            (
-                float(np.mean(values[list(others)])),
-                float(values[axis_index]),
-                math.acos(float(np.clip(a[2], -1.0, 1.0))),
-                math.atan2(float(a[1]), float(a[0])),
-            )
-        )
-    return out
-
-
-def _design(kind, easting, northing, upward, target, direction):
-    """Design matrices (m, n, p) of the linear part at trial positions (m, 3): EMI or magnetic."""
-    if kind == "emi":
-        return tensor_design(easting, northing, upward, target)
-    return mag_design(easting, northing, upward, target, direction)
 
 
 def _trial_depths(depth_bounds):
@@ -337,7 +59,7 @@ def _positions_problem(kind, easting, northing, upward, data, weights, direction
 
     def linear(targets):
         design = np.hstack(
-            [_design(kind, easting, northing, upward, t[None], direction)[0] for t in targets]
+            [linear_design(kind, easting, northing, upward, t[None], direction)[0] for t in targets]
         )
         return design, np.linalg.lstsq(design * w[:, None], wd, rcond=None)[0]
 
@@ -420,7 +142,7 @@ def candidates(
     depths = _trial_depths(depth_bounds)
     ge, gn, gd = np.meshgrid(centre[0] + offsets, centre[1] + offsets, depths, indexing="ij")
     trial = np.column_stack([ge.ravel(), gn.ravel(), gd.ravel()])
-    _, rss = _linear_fit(
+    _, rss = linear_fit(
         easting, northing, upward, data, weights, trial, None if kind == "emi" else direction
     )
     order = np.argsort(rss)
@@ -442,47 +164,9 @@ def candidates(
         if kind == "mag":
             out.append(np.concatenate([target, coef]))
             continue
-        for m1, m2, theta, phi in axisymmetric(_matrix(coef)):
+        for m1, m2, theta, phi in axisymmetric(tensor_matrix(coef)):
             out.append(np.array([*target, max(m1, 1e-6), max(m2, 1e-6), theta, phi]))
     return out
-
-
-def _cholesky_solve_kernel(gram, rhs):
-    """Solve ``gram x = rhs`` (symmetric positive definite, small) in place of ``rhs``.
-
-    Returns False when ``gram`` is not numerically positive definite. A compiled
-    2×2 or 3×3 solve costs a microsecond against ~10 µs for a LAPACK call from
-    Python, and the fits make thousands of them.
-    """
-    k = gram.shape[0]
-    factor = np.zeros((k, k))
-    for j in range(k):
-        s = gram[j, j]
-        for p in range(j):
-            s -= factor[j, p] * factor[j, p]
-        if not s > 1e-13 * gram[j, j]:
-            return False
-        factor[j, j] = math.sqrt(s)
-        for i in range(j + 1, k):
-            s = gram[i, j]
-            for p in range(j):
-                s -= factor[i, p] * factor[j, p]
-            factor[i, j] = s / factor[j, j]
-    for c in range(rhs.shape[1]):
-        for i in range(k):  # forward: L y = b
-            s = rhs[i, c]
-            for p in range(i):
-                s -= factor[i, p] * rhs[p, c]
-            rhs[i, c] = s / factor[i, i]
-        for i in range(k - 1, -1, -1):  # backward: Lᵀ x = y
-            s = rhs[i, c]
-            for p in range(i + 1, k):
-                s -= factor[p, i] * rhs[p, c]
-            rhs[i, c] = s / factor[i, i]
-    return True
-
-
-_cholesky_solve = jit(nopython=True, error_model="numpy", cache=True)(_cholesky_solve_kernel)
 
 
 def _pair_drop_kernel(gram_i, rhs_i, gram_j, rhs_j, pair, out):
@@ -490,7 +174,7 @@ def _pair_drop_kernel(gram_i, rhs_i, gram_j, rhs_j, pair, out):
 
     ``gram_i`` (mi, p, p), ``rhs_i`` (mi, p), likewise for j, ``pair`` (mi, mj, p, p)
     the cross grams; writes ``out`` (mi, mj): rhsᵀ G⁻¹ rhs of the joint 2p × 2p
-    normal equations (columns scaled to unit diagonal, :func:`_cholesky_solve`), or
+    normal equations (columns scaled to unit diagonal, :func:`cholesky_solve`), or
     -inf where they are singular.
     """
     mi, mj, p = pair.shape[0], pair.shape[1], pair.shape[2]
@@ -517,7 +201,7 @@ def _pair_drop_kernel(gram_i, rhs_i, gram_j, rhs_j, pair, out):
                 for v in range(size):
                     g[u, v] /= scale[u] * scale[v]
                 g[u, u] += 1e-10
-            if not _cholesky_solve(g, x):
+            if not cholesky_solve(g, x):
                 out[a, b] = -np.inf
                 continue
             drop = 0.0  # rᵀ G⁻¹ r
@@ -602,7 +286,7 @@ def joint_positions(
     low, high = depth_bounds
 
     def design_of(target):
-        return _design(kind, easting, northing, upward, target, direction)
+        return linear_design(kind, easting, northing, upward, target, direction)
 
     all_depths = _trial_depths(depth_bounds)
     current = start.copy()
@@ -707,7 +391,7 @@ def joint_positions(
             trial = trial_positions(current[i], step, all_depths)
             rest = [j for j in range(k) if j != i]
             held = np.hstack([design_of(current[j][None])[0] for j in rest]) if rest else None
-            rss = _linear_fit(easting, northing, upward, data, weights, trial, direction, held)[1]
+            rss = linear_fit(easting, northing, upward, data, weights, trial, direction, held)[1]
             best_index = int(np.argmin(np.where(np.isfinite(rss), rss, np.inf)))
             if rss[best_index] < rss[0] * (1 - 1e-12):
                 moved = True
