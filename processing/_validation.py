@@ -69,6 +69,34 @@ def check_number(name, value, *, low=None, high=None, low_open=False, unit="", f
     return number
 
 
+def check_noise(noise, shape):
+    """Noise (one standard deviation per datum, the data's unit) broadcast to ``shape``, flat.
+
+    Raises a ValueRangeError unless every value is positive and finite, or when
+    ``noise`` does not broadcast to ``shape``.
+
+    Examples
+    --------
+    >>> check_noise(0.5, (2, 2)).tolist()
+    [0.5, 0.5, 0.5, 0.5]
+    """
+    try:
+        noise = np.broadcast_to(np.asarray(noise, dtype=np.float64), shape).ravel()
+    except (TypeError, ValueError):
+        raise ValueRangeError(
+            f"noise must be one number or one per datum ({shape}), got {np.shape(noise)}",
+            column="noise",
+            fix="pass the standard deviation of each datum, or None",
+        ) from None
+    if not np.all(np.isfinite(noise) & (noise > 0)):
+        raise ValueRangeError(
+            "noise must be positive and finite (data units)",
+            column="noise",
+            fix="pass the standard deviation of each datum, or None",
+        )
+    return noise
+
+
 def check_option(name, value, valid):
     """``value`` if it is one of ``valid``, else a ValueRangeError listing them.
 

@@ -2,14 +2,17 @@
 
 import numpy as np
 
-#: The report's Table 1 (EMI: all six; magnetics: 1 to 4 use θ, φ and d only).
+#: The report's Table 1 (EMI: all six; magnetics: 1 to 4 use the axis and d only), with
+#: the report's (θ, φ_m) turned into axis_inclination = θ − 90° and
+#: axis_azimuth = (90° − φ_m) mod 360° (docs/conventions.md, "The report's angles"):
+#: θ = 90°, φ_m = 90° is a horizontal axis along the passes (north); θ = 0 vertical.
 TABLE_1 = [
-    dict(m1=10.0, m2=20.0, inclination=90.0, azimuth=90.0, depth=0.75),
-    dict(m1=10.0, m2=50.0, inclination=0.0, azimuth=0.0, depth=0.75),
-    dict(m1=10.0, m2=50.0, inclination=0.0, azimuth=90.0, depth=0.75),
-    dict(m1=10.0, m2=50.0, inclination=90.0, azimuth=0.0, depth=0.75),
-    dict(m1=10.0, m2=50.0, inclination=90.0, azimuth=90.0, depth=0.75),
-    dict(m1=10.0, m2=100.0, inclination=90.0, azimuth=90.0, depth=0.75),
+    dict(m1=10.0, m2=20.0, axis_inclination=0.0, axis_azimuth=0.0, depth=0.75),  # θ 90, φ 90
+    dict(m1=10.0, m2=50.0, axis_inclination=-90.0, axis_azimuth=90.0, depth=0.75),  # θ 0, φ 0
+    dict(m1=10.0, m2=50.0, axis_inclination=-90.0, axis_azimuth=0.0, depth=0.75),  # θ 0, φ 90
+    dict(m1=10.0, m2=50.0, axis_inclination=0.0, axis_azimuth=90.0, depth=0.75),  # θ 90, φ 0
+    dict(m1=10.0, m2=50.0, axis_inclination=0.0, axis_azimuth=0.0, depth=0.75),  # θ 90, φ 90
+    dict(m1=10.0, m2=100.0, axis_inclination=0.0, axis_azimuth=0.0, depth=0.75),  # θ 90, φ 90
 ]
 #: EM61 bottom coil height above ground (m); depths are below the ground.
 EMI_HEIGHT = 0.4
@@ -25,7 +28,8 @@ def report_grid(half_east=1.5, north=(-2.5, 2.5)):
     return grid_easting, grid_northing, east, north_
 
 
-def unit_axis(inclination, azimuth):
-    """Unit vector of a target axis (degrees: from vertical, from east)."""
-    t, p = np.radians(inclination), np.radians(azimuth)
-    return np.array([np.sin(t) * np.cos(p), np.sin(t) * np.sin(p), np.cos(t)])
+def unit_axis(axis_inclination, axis_azimuth):
+    """Unit vector (east, north, up) of a target axis (degrees: below the horizontal,
+    positive down; clockwise from north)."""
+    i, a = np.radians(axis_inclination), np.radians(axis_azimuth)
+    return np.array([np.cos(i) * np.sin(a), np.cos(i) * np.cos(a), -np.sin(i)])

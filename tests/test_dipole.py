@@ -33,13 +33,13 @@ MU0_4PI = 1e-7
 # ---------------------------------------------------------------------------------
 
 
-def numpy_emi(east, north, up, te, tn, depth, m1, m2, inclination, azimuth):
+def numpy_emi(east, north, up, te, tn, depth, m1, m2, axis_inclination, axis_azimuth):
     r = np.stack([east - te, north - tn, up + depth], axis=-1)
     dist = np.linalg.norm(r, axis=-1, keepdims=True)
     rhat = r / dist
     z = np.array([0.0, 0.0, 1.0])
     h = (3.0 * rhat * rhat[..., 2:3] - z) / dist**3
-    a = unit_axis(inclination, azimuth)
+    a = unit_axis(axis_inclination, axis_azimuth)
     tensor = m1 * np.eye(3) + (m2 - m1) * np.outer(a, a)
     return np.einsum("...i,ij,...j->...", h, tensor, h)
 
@@ -122,7 +122,8 @@ def _field_args():
 
 
 @pytest.mark.parametrize(
-    "target", TABLE_1 + [dict(m1=30.0, m2=5.0, inclination=37.0, azimuth=-120.0, depth=0.4)]
+    "target",
+    TABLE_1 + [dict(m1=30.0, m2=5.0, axis_inclination=-53.0, axis_azimuth=210.0, depth=0.4)],
 )
 def test_emi_response_matches_numpy(target):
     rng = np.random.default_rng(5)
@@ -135,7 +136,7 @@ def test_emi_response_matches_numpy(target):
 def test_emi_parallel_path_matches_numpy():
     rng = np.random.default_rng(6)
     east, north, up = random_sensors(rng, 25_000)
-    target = dict(depth=0.6, m1=3.0, m2=12.0, inclination=60.0, azimuth=20.0)
+    target = dict(depth=0.6, m1=3.0, m2=12.0, axis_inclination=-30.0, axis_azimuth=70.0)
     ours = emi_response(east, north, up, target_easting=0.0, target_northing=0.0, **target)
     ref = numpy_emi(east, north, up, 0.0, 0.0, **target)
     np.testing.assert_allclose(ours, ref, rtol=1e-7, atol=1e-7 * np.abs(ref).max())
@@ -153,8 +154,8 @@ def test_emi_vertical_target_directly_below():
             depth=d,
             m1=7.0,
             m2=7.0,
-            inclination=0.0,
-            azimuth=0.0,
+            axis_inclination=-90.0,
+            axis_azimuth=90.0,
         )
         assert value == pytest.approx(4.0 * 7.0 / d**6, rel=1e-12)
     # only m2 is seen by a vertical target directly below (h is along the axis)
@@ -167,8 +168,8 @@ def test_emi_vertical_target_directly_below():
         depth=0.6,
         m1=1.0,
         m2=9.0,
-        inclination=0.0,
-        azimuth=0.0,
+        axis_inclination=-90.0,
+        axis_azimuth=90.0,
     )
     assert value == pytest.approx(4.0 * 9.0, rel=1e-12)
 
@@ -184,8 +185,8 @@ def test_emi_symmetries():
         up,
         target_easting=te,
         target_northing=tn,
-        inclination=35.0,
-        azimuth=50.0,
+        axis_inclination=-55.0,
+        axis_azimuth=40.0,
         **base,
     )
     # rotating sensors and target axis by 180° about the vertical through the target
@@ -195,20 +196,20 @@ def test_emi_symmetries():
         up,
         target_easting=te,
         target_northing=tn,
-        inclination=35.0,
-        azimuth=230.0,
+        axis_inclination=-55.0,
+        axis_azimuth=220.0,
         **base,
     )
     np.testing.assert_allclose(rotated, value, rtol=1e-12)
-    # a and -a are the same target: (θ, φ) ≡ (180 - θ, φ + 180)
+    # a and -a are the same target: (I, A) ≡ (-I, A + 180), here A + 180 - 360
     flipped = emi_response(
         east,
         north,
         up,
         target_easting=te,
         target_northing=tn,
-        inclination=145.0,
-        azimuth=230.0 - 360.0,
+        axis_inclination=55.0,
+        axis_azimuth=220.0 - 360.0,
         **base,
     )
     np.testing.assert_allclose(flipped, value, rtol=1e-12)
@@ -223,10 +224,10 @@ def test_emi_symmetries():
             depth=0.7,
             m1=5.0,
             m2=5.0,
-            inclination=t,
-            azimuth=p,
+            axis_inclination=i,
+            axis_azimuth=a,
         )
-        for t, p in [(0.0, 0.0), (70.0, 10.0), (120.0, -200.0)]
+        for i, a in [(-90.0, 90.0), (-20.0, 80.0), (30.0, 290.0)]
     ]
     np.testing.assert_allclose(sphere[1], sphere[0], rtol=1e-12)
     np.testing.assert_allclose(sphere[2], sphere[0], rtol=1e-12)
@@ -247,7 +248,7 @@ def test_mag_vertical_dipole_at_the_pole():
             field_declination=0.0,
         )
         assert value == pytest.approx(2.0 * MU0_4PI * m / d**3 * 1e9, rel=1e-12)
-    # reversed moment, reversed anomaly; the induced form with the axis pointing down
+    # reversed moment, reversed anomaly; the induced form with the axis pointing up
     value = mag_anomaly_induced(
         0.0,
         0.0,
@@ -255,8 +256,8 @@ def test_mag_vertical_dipole_at_the_pole():
         target_easting=0.0,
         target_northing=0.0,
         depth=0.75,
-        inclination=0.0,
-        azimuth=0.0,
+        axis_inclination=-90.0,
+        axis_azimuth=90.0,
         amplitude=1.0,
         field_inclination=90.0,
         field_declination=0.0,
@@ -267,7 +268,7 @@ def test_mag_vertical_dipole_at_the_pole():
 def test_mag_anomaly_induced_is_moment_along_axis():
     rng = np.random.default_rng(2)
     east, north, up = random_sensors(rng, 50)
-    axis = unit_axis(70.0, 200.0)
+    axis = unit_axis(-20.0, 250.0)
     induced = mag_anomaly_induced(
         east,
         north,
@@ -275,8 +276,8 @@ def test_mag_anomaly_induced_is_moment_along_axis():
         target_easting=0.1,
         target_northing=0.2,
         depth=0.5,
-        inclination=70.0,
-        azimuth=200.0,
+        axis_inclination=-20.0,
+        axis_azimuth=250.0,
         amplitude=0.8,
         **FIELD,
     )
@@ -295,8 +296,8 @@ def test_broadcasting_and_shapes():
         depth=0.5,
         m1=1,
         m2=2,
-        inclination=90,
-        azimuth=0,
+        axis_inclination=0.0,
+        axis_azimuth=90.0,
     )
     assert value.shape == (3, 4)
     _, jac = mag_jacobian(
@@ -326,8 +327,8 @@ def test_emi_jacobian_matches_finite_differences():
         depth=0.6,
         m1=4.0,
         m2=17.0,
-        inclination=63.0,
-        azimuth=-37.0,
+        axis_inclination=-27.0,
+        axis_azimuth=127.0,
     )
 
     def model(**p):
@@ -341,8 +342,6 @@ def test_emi_jacobian_matches_finite_differences():
         # this ~1 m geometry, so rtol 1e-6 leaves 4 orders of margin, while a wrong
         # term in the analytic Jacobian gives an O(1) error.
         numeric = central_difference(model, params, name, 1e-6)
-        if name in ("inclination", "azimuth"):
-            numeric = numeric * 180.0 / np.pi  # the Jacobian is per radian
         scale = np.abs(numeric).max()
         np.testing.assert_allclose(
             jac[:, column], numeric, rtol=1e-6, atol=1e-6 * scale, err_msg=name
@@ -390,13 +389,13 @@ def test_bad_input_messages():
         depth=0.5,
         m1=1.0,
         m2=2.0,
-        inclination=90.0,
-        azimuth=0.0,
+        axis_inclination=0.0,
+        axis_azimuth=90.0,
     )
     with pytest.raises(ValueRangeError, match=r"depth must lie in \(0.0, inf\] m, got -0.5.*Fix"):
         emi_response(0.0, 0.0, 0.0, **dict(good, depth=-0.5))
-    with pytest.raises(ValueRangeError, match="inclination must lie in"):
-        emi_response(0.0, 0.0, 0.0, **dict(good, inclination=200.0))
+    with pytest.raises(ValueRangeError, match=r"axis_inclination must lie in \[-90.0, 90.0\]"):
+        emi_response(0.0, 0.0, 0.0, **dict(good, axis_inclination=120.0))
     with pytest.raises(ValueRangeError, match="field_inclination must lie in"):
         mag_anomaly(
             0.0,
@@ -445,7 +444,7 @@ def test_kernels_run_without_jit():
         from processing.dipoles import emi_jacobian, mag_jacobian
         e, n = np.meshgrid(np.linspace(-1, 1, 5), np.linspace(-1, 1, 4))
         v, j = emi_jacobian(e, n, 0.4, target_easting=0.1, target_northing=0.0, depth=0.5,
-                            m1=2.0, m2=9.0, inclination=60.0, azimuth=30.0)
+                            m1=2.0, m2=9.0, axis_inclination=-30.0, axis_azimuth=60.0)
         w, k = mag_jacobian(e, n, 0.4, target_easting=0.1, target_northing=0.0, depth=0.5,
                             moment=(0.1, 0.2, -0.3), field_inclination=60.0,
                             field_declination=5.0)
@@ -467,8 +466,8 @@ def test_kernels_run_without_jit():
         depth=0.5,
         m1=2.0,
         m2=9.0,
-        inclination=60.0,
-        azimuth=30.0,
+        axis_inclination=-30.0,
+        axis_azimuth=60.0,
     )
     w, k = mag_jacobian(
         e,

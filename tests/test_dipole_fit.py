@@ -39,8 +39,8 @@ from processing.errors import ColumnError, SurveyError, ValueRangeError
 
 def axis_angle(fit_params, truth):
     """Angle (degrees) between fitted and true axes, a and -a being the same."""
-    a = unit_axis(fit_params["inclination"], fit_params["azimuth"])
-    b = unit_axis(truth["inclination"], truth["azimuth"])
+    a = unit_axis(fit_params["axis_inclination"], fit_params["axis_azimuth"])
+    b = unit_axis(truth["axis_inclination"], truth["axis_azimuth"])
     return np.degrees(np.arccos(min(1.0, abs(float(a @ b)))))
 
 
@@ -64,7 +64,7 @@ def test_fit_emi_recovers_table_1(number, fixed):
     assert fit.m2_m1 == pytest.approx(target["m2"] / target["m1"], rel=1e-6)
     assert axis_angle(p, truth) < 1e-3
     # canonical angle range
-    assert 0.0 <= p["azimuth"] < 180.0 and 0.0 <= p["inclination"] <= 180.0
+    assert 0.0 <= p["axis_azimuth"] < 180.0 and -90.0 <= p["axis_inclination"] <= 90.0
     if fixed:
         assert fit.parameter_names == EMI_PARAMETERS[2:]
         assert fit.uncertainties["target_easting"] == 0.0
@@ -78,7 +78,7 @@ def test_fit_emi_recovers_table_1(number, fixed):
 def test_fit_mag_recovers_table_1(number, fixed):
     target = TABLE_1[number - 1]
     _, _, east, north = report_grid()
-    moment = 0.8 * unit_axis(target["inclination"], target["azimuth"])
+    moment = 0.8 * unit_axis(target["axis_inclination"], target["axis_azimuth"])
     truth = dict(target_easting=0.05, target_northing=-0.1, depth=target["depth"])
     data = mag_anomaly(east, north, MAG_HEIGHT, moment=moment, **truth, **FIELD)
     fit = fit_mag(
@@ -97,11 +97,12 @@ def test_fit_mag_recovers_table_1(number, fixed):
     fitted = [p["moment_e"], p["moment_n"], p["moment_u"]]
     np.testing.assert_allclose(fitted, moment, atol=1e-6)
     assert p["amplitude"] == pytest.approx(0.8, rel=1e-6)
-    if target["inclination"] == 90.0:  # the azimuth of a vertical moment is undefined
-        assert p["inclination"] == pytest.approx(90.0, abs=1e-4)
-        assert p["azimuth"] == pytest.approx(target["azimuth"], abs=1e-4)
-    else:
-        assert p["inclination"] == pytest.approx(0.0, abs=1e-3)
+    if target["axis_inclination"] == 0.0:  # horizontal; a vertical moment has no azimuth
+        assert p["axis_inclination"] == pytest.approx(0.0, abs=1e-4)
+        turn = (p["axis_azimuth"] - target["axis_azimuth"] + 180.0) % 360.0 - 180.0
+        assert turn == pytest.approx(0.0, abs=1e-4)  # 359.99999 is 0
+    else:  # pointing up
+        assert p["axis_inclination"] == pytest.approx(-90.0, abs=1e-3)
 
 
 def test_fit_emi_uncertainties_cover_truth_with_noise():
@@ -110,7 +111,7 @@ def test_fit_emi_uncertainties_cover_truth_with_noise():
     for target in (
         TABLE_1[0],
         TABLE_1[4],
-        dict(m1=5.0, m2=25.0, inclination=45.0, azimuth=30.0, depth=0.6),
+        dict(m1=5.0, m2=25.0, axis_inclination=-45.0, axis_azimuth=60.0, depth=0.6),
     ):
         truth = dict(target_easting=0.1, target_northing=-0.05, **target)
         clean = emi_response(east, north, EMI_HEIGHT, **truth)
@@ -119,7 +120,7 @@ def test_fit_emi_uncertainties_cover_truth_with_noise():
         fit = fit_emi(east, north, EMI_HEIGHT, data, seed=1)
         for name in EMI_PARAMETERS:
             error = fit.parameters[name] - truth[name]
-            if name in ("inclination", "azimuth"):
+            if name in ("axis_inclination", "axis_azimuth"):
                 error = (error + 90.0) % 180.0 - 90.0
             sigma = fit.uncertainties[name]
             assert 0 < sigma < np.inf, name
@@ -143,7 +144,7 @@ def test_fit_mag_uncertainties_cover_truth_with_noise():
     for name in MAG_PARAMETERS:
         error = fit.parameters[name] - expected[name]
         assert abs(error) <= 3.0 * fit.uncertainties[name], name
-    assert 0 < fit.uncertainties["inclination"] < 10.0
+    assert 0 < fit.uncertainties["axis_inclination"] < 10.0
 
 
 def test_multistart_is_reproducible_by_seed():
@@ -180,8 +181,8 @@ def test_fit_report_figure_8():
         depth=0.75,
         m1=10.0,
         m2=20.0,
-        inclination=90.0,
-        azimuth=90.0,
+        axis_inclination=0.0,
+        axis_azimuth=0.0,
     )
     data = emi_response(east, north, EMI_HEIGHT, **truth)
     rng = np.random.default_rng(2003)
@@ -194,15 +195,27 @@ def test_fit_report_figure_8():
     )
     fit = fit_emi_grid(grid_easting, grid_northing, gridded, EMI_HEIGHT, n_starts=10, seed=0)
     p = fit.parameters
+    # the report's θ = 0.4996 π and φ = 0.5005 π, as axis_inclination = θ − 90° and
+    # axis_azimuth = 90° − φ (docs/conventions.md)
     report = dict(
-        m1=10.0511, m2=20.0966, inclination=0.4996 * 180, azimuth=0.5005 * 180, depth=0.7513
+        m1=10.0511,
+        m2=20.0966,
+        axis_inclination=0.4996 * 180 - 90.0,
+        axis_azimuth=90.0 - 0.5005 * 180,
+        depth=0.7513,
     )
+
+    def relative_error(name, value):
+        if name.startswith("axis_"):  # the true θ and φ are 90°: their relative error is Δ/90°
+            return abs((value - truth[name] + 90.0) % 180.0 - 90.0) / 90.0
+        return abs(value / truth[name] - 1.0)
+
     print("\nFig. 8   truth  report  ours")
     for name, value in report.items():
-        print(f"{name:12s} {truth[name]:7.3f} {value:8.4f} {p[name]:8.4f}")
+        print(f"{name:16s} {truth[name]:7.3f} {value:8.4f} {p[name]:8.4f}")
     for name in report:
-        ours = abs(p[name] / truth[name] - 1.0)
-        theirs = abs(report[name] / truth[name] - 1.0)
+        ours = relative_error(name, p[name])
+        theirs = relative_error(name, report[name])
         assert ours < 0.02, name
         # same order as the report: not a noise-free recovery, not far worse
         assert ours < 10 * theirs + 1e-3, name
@@ -254,8 +267,8 @@ def test_fit_multi_separates_overlapping_targets():
         depth=0.3,
         m1=10.0,
         m2=40.0,
-        inclination=90.0,
-        azimuth=90.0,
+        axis_inclination=0.0,
+        axis_azimuth=0.0,
     )
     deep = dict(
         target_easting=0.25,
@@ -263,8 +276,8 @@ def test_fit_multi_separates_overlapping_targets():
         depth=0.7,
         m1=30.0,
         m2=120.0,
-        inclination=90.0,
-        azimuth=0.0,
+        axis_inclination=0.0,
+        axis_azimuth=90.0,
     )
     assert np.hypot(0.25, 0.76) == pytest.approx(0.8, abs=0.001)
     rng = np.random.default_rng(9)

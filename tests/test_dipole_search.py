@@ -43,8 +43,9 @@ def random_emi_targets(count, seed=3, offset=0.3, shallowest=0.3):
             "depth": rng.uniform(shallowest, 1.0),
             "m1": m1,
             "m2": float(np.clip(m1 * rng.uniform(2.0, 10.0), 10.0, 100.0)),
-            "inclination": float(np.degrees(np.arccos(rng.uniform(-1, 1)))),
-            "azimuth": rng.uniform(0.0, 360.0),
+            # θ from the vertical and φ from east drawn as before, given in our senses
+            "axis_inclination": float(np.degrees(np.arccos(rng.uniform(-1, 1)))) - 90.0,
+            "axis_azimuth": (90.0 - rng.uniform(0.0, 360.0)) % 360.0,
         }
 
 
@@ -52,8 +53,8 @@ def test_tensor_design_reproduces_the_axisymmetric_response():
     e, n = cart_patch()
     up = np.full(e.size, 0.4)
     for truth in random_emi_targets(5):
-        theta, phi = np.radians(truth["inclination"]), np.radians(truth["azimuth"])
-        a = np.array([np.sin(theta) * np.cos(phi), np.sin(theta) * np.sin(phi), np.cos(theta)])
+        i, z = np.radians(truth["axis_inclination"]), np.radians(truth["axis_azimuth"])
+        a = np.array([np.cos(i) * np.sin(z), np.cos(i) * np.cos(z), -np.sin(i)])  # (e, n, u)
         tensor = truth["m1"] * np.eye(3) + (truth["m2"] - truth["m1"]) * np.outer(a, a)
         entries = tensor[[0, 1, 2, 0, 0, 1], [0, 1, 2, 1, 2, 2]]
         position = [[truth["target_easting"], truth["target_northing"], truth["depth"]]]
@@ -64,14 +65,16 @@ def test_tensor_design_reproduces_the_axisymmetric_response():
         m1, m2, inc, az = axisymmetric(found)[0]
         assert m1 == pytest.approx(truth["m1"], rel=1e-6)
         assert m2 == pytest.approx(truth["m2"], rel=1e-6)
-        # the axis up to its sign
-        b = np.array([np.sin(inc) * np.cos(az), np.sin(inc) * np.sin(az), np.cos(inc)])
+        # the axis up to its sign; axisymmetric gives degrees, azimuth in [0, 180)
+        assert 0.0 <= az < 180.0 and -90.0 <= inc <= 90.0
+        inc, az = np.radians(inc), np.radians(az)
+        b = np.array([np.cos(inc) * np.sin(az), np.cos(inc) * np.cos(az), -np.sin(inc)])
         assert abs(b @ a) == pytest.approx(1.0, abs=1e-8)
 
 
 def test_plate_like_reading_of_a_plate():
     m1, m2, inc, _ = axisymmetric(np.diag([9.0, 9.0, 2.0]))[1]
-    assert (m1, m2, inc) == pytest.approx((9.0, 2.0, 0.0))
+    assert (m1, m2, inc) == pytest.approx((9.0, 2.0, -90.0))  # vertical: the upper end
 
 
 def test_mag_design_reproduces_mag_anomaly():
@@ -252,8 +255,8 @@ def test_refine_joint_search_recovers_a_pair_a_local_refinement_cannot():
         depth=0.45,
         m1=8.0,
         m2=60.0,
-        inclination=80.0,
-        azimuth=30.0,
+        axis_inclination=-10.0,
+        axis_azimuth=60.0,
     )
     weak = dict(
         target_easting=0.4,
@@ -261,8 +264,8 @@ def test_refine_joint_search_recovers_a_pair_a_local_refinement_cannot():
         depth=0.8,
         m1=4.0,
         m2=30.0,
-        inclination=40.0,
-        azimuth=120.0,
+        axis_inclination=-50.0,
+        axis_azimuth=330.0,
     )
     data = emi_response(e, n, up, **strong) + emi_response(e, n, up, **weak)
     middle = dict(strong, target_easting=0.0, target_northing=0.05, depth=0.55)

@@ -19,7 +19,7 @@ from ._forward import (
     mag_jacobian,
 )
 from ._joint import refine_joint
-from ._linear import axisymmetric, best_tensor, mag_design, tensor_design
+from ._linear import TENSOR_ENTRIES, axisymmetric, best_tensor, mag_design, tensor_design
 from ._multi import CRITERIA, cancelling, fit_multi, fit_seeded
 from ._results import DipoleFit, MultiDipoleFit
 from ._search import SEARCH_DEPTHS, candidates, joint_positions
@@ -34,6 +34,7 @@ __all__ = [
     "mag_anomaly_induced",
     "mag_jacobian",
     "SEARCH_DEPTHS",
+    "TENSOR_ENTRIES",
     "axisymmetric",
     "best_tensor",
     "candidates",

@@ -10,10 +10,12 @@ Two sensor models from the report (section 2.4):
 - **Magnetometer**: the total-field anomaly (nT) of a point dipole with moment
   (east, north, up) in A·m², projected on the direction of the Earth's field.
 
-Conventions (axes, depth, angles, units): ``docs/conventions.md``. The target axis
-here is still the report's ``a = (sin θ cos φ, sin θ sin φ, cos θ)``, θ from the
-upward vertical and φ counter-clockwise from east; that page maps it to
-``axis_inclination`` and ``axis_azimuth``.
+Conventions (axes, depth, angles, units): ``docs/conventions.md``. A target axis is
+given by ``axis_azimuth`` (degrees clockwise from grid north) and ``axis_inclination``
+(degrees below the horizontal, positive down), the unit vector
+``a = (cos I sin A, cos I cos A, -sin I)`` in (east, north, up). The kernels work in the
+report's θ (from the upward vertical) and φ (counter-clockwise from east) in radians;
+:func:`kernel_angles` and :func:`public_angles` are the one conversion between the two.
 
 The public functions are thin validating wrappers around the pure numba kernels of
 :mod:`processing.dipoles._kernels`.
@@ -37,7 +39,9 @@ from ._kernels import (
 )
 
 __all__ = [
+    "AZIMUTH_RANGE",
     "EMI_PARAMETERS",
+    "INCLINATION_RANGE",
     "KINDS",
     "MAG_PARAMETERS",
     "emi_jacobian",
@@ -55,8 +59,8 @@ EMI_PARAMETERS = (
     "depth",
     "m1",
     "m2",
-    "inclination",
-    "azimuth",
+    "axis_inclination",
+    "axis_azimuth",
 )
 
 
@@ -71,11 +75,12 @@ MAG_PARAMETERS = (
 )
 
 
-#: Valid range (degrees) of a target axis inclination from the upward vertical.
-INCLINATION_RANGE = (0.0, 180.0)
+#: Valid range (degrees) of a target axis inclination, below the horizontal, positive down.
+INCLINATION_RANGE = (-90.0, 90.0)
 
 
-#: Valid range (degrees) of a target azimuth, counter-clockwise from east.
+#: Valid range (degrees) of a target axis azimuth, clockwise from grid north (0 to 360,
+#: and negative turns accepted on input).
 AZIMUTH_RANGE = (-360.0, 360.0)
 
 
@@ -146,10 +151,74 @@ def _depth(value):
     )
 
 
-def _axis(inclination, azimuth):
-    theta = math.radians(check_number("inclination", inclination, low=0.0, high=180.0, unit=" deg"))
-    phi = math.radians(check_number("azimuth", azimuth, low=-360.0, high=360.0, unit=" deg"))
-    return (math.sin(theta) * math.cos(phi), math.sin(theta) * math.sin(phi), math.cos(theta))
+def kernel_angles(axis_inclination, axis_azimuth):
+    """The report's (θ, φ) in radians of an axis given in degrees: the one conversion in.
+
+    θ = 90° + axis_inclination (from the upward vertical), φ = 90° − axis_azimuth
+    (counter-clockwise from east); ``docs/conventions.md``, "The report's angles".
+
+    Examples
+    --------
+    >>> [round(math.degrees(x), 9) for x in kernel_angles(30.0, 0.0)]
+    [120.0, 90.0]
+    """
+    return math.radians(90.0 + axis_inclination), math.radians(90.0 - axis_azimuth)
+
+
+def public_angles(theta, phi):
+    """(axis_inclination, axis_azimuth) in degrees of the report's (θ, φ) in radians.
+
+    The inverse of :func:`kernel_angles` for θ in [0, π]; the azimuth is in [0°, 360°).
+
+    Examples
+    --------
+    >>> [round(x, 9) for x in public_angles(math.radians(120.0), math.radians(90.0))]
+    [30.0, 0.0]
+    """
+    azimuth = (90.0 - math.degrees(phi)) % 360.0
+    return math.degrees(theta) - 90.0, 0.0 if azimuth >= 360.0 else azimuth
+
+
+def canonical_axis(axis_inclination, axis_azimuth):
+    """The end of an EMI axis (a line) with azimuth in [0°, 180°): ``a`` and ``-a`` are one target.
+
+    Returns (axis_inclination in [−90°, 90°], axis_azimuth in [0°, 180°), sign), ``sign``
+    = −1 when the other end was taken (the inclination changed sign).
+
+    Examples
+    --------
+    >>> canonical_axis(20.0, 250.0)
+    (-20.0, 70.0, -1.0)
+    """
+    azimuth = axis_azimuth % 360.0
+    if azimuth >= 180.0:
+        azimuth -= 180.0
+        axis_inclination, sign = -axis_inclination, -1.0
+    else:
+        sign = 1.0
+    return axis_inclination, (0.0 if azimuth >= 180.0 else azimuth), sign
+
+
+def axis_vector(axis_inclination, axis_azimuth):
+    """Unit vector (east, north, up) of an axis: ``(cos I sin A, cos I cos A, -sin I)``."""
+    inclination = check_number(
+        "axis_inclination",
+        axis_inclination,
+        low=-90.0,
+        high=90.0,
+        unit=" deg",
+        fix="give the axis inclination in degrees below the horizontal (positive down)",
+    )
+    azimuth = check_number(
+        "axis_azimuth",
+        axis_azimuth,
+        low=-360.0,
+        high=360.0,
+        unit=" deg",
+        fix="give the axis azimuth in degrees clockwise from grid north",
+    )
+    inc, az = math.radians(inclination), math.radians(azimuth)
+    return (math.cos(inc) * math.sin(az), math.cos(inc) * math.cos(az), -math.sin(inc))
 
 
 def field_direction(field_inclination, field_declination):
@@ -187,8 +256,8 @@ def emi_response(
     depth,
     m1,
     m2,
-    inclination,
-    azimuth,
+    axis_inclination,
+    axis_azimuth,
 ):
     """EM61-style response of a dipole target, ``hᵀ M h``.
 
@@ -204,10 +273,13 @@ def emi_response(
     m1, m2 : float
         Transverse and axial polarisabilities (instrument unit · m⁶, e.g. mV·m⁶);
         the report's ``m = [m1, m1, m2]``.
-    inclination : float
-        Angle of the target axis from the upward vertical (degrees, 0 to 180).
-    azimuth : float
-        Azimuth of the target axis counter-clockwise from east (degrees).
+    axis_inclination : float
+        Inclination of the target axis below the horizontal (degrees, positive down,
+        -90 to 90).
+    axis_azimuth : float
+        Azimuth of the target axis clockwise from grid north (degrees). The axis is a
+        line: (axis_inclination, axis_azimuth) and (-axis_inclination,
+        axis_azimuth + 180) give the same response.
 
     Returns
     -------
@@ -220,11 +292,11 @@ def emi_response(
     A vertical target 1 m below the sensor: ``h = 2ẑ``, so ``hᵀMh = 4 m``.
 
     >>> float(emi_response(0.0, 0.0, 0.0, target_easting=0.0, target_northing=0.0,
-    ...                    depth=1.0, m1=5.0, m2=5.0, inclination=0.0, azimuth=0.0))
+    ...                    depth=1.0, m1=5.0, m2=5.0, axis_inclination=90.0, axis_azimuth=0.0))
     20.0
     """
     shape, flat = sensor_arrays(easting, northing, upward)
-    ax, ay, az = _axis(inclination, azimuth)
+    ax, ay, az = axis_vector(axis_inclination, axis_azimuth)
     args = (
         check_number("target_easting", target_easting, unit=" m"),
         check_number("target_northing", target_northing, unit=" m"),
@@ -317,16 +389,16 @@ def mag_anomaly_induced(
     target_easting,
     target_northing,
     depth,
-    inclination,
-    azimuth,
+    axis_inclination,
+    axis_azimuth,
     amplitude,
     field_inclination,
     field_declination,
 ):
     """Total-field anomaly of a dipole along a target axis: the report's (θ, φ, d) form.
 
-    The moment is ``amplitude · a`` with ``a = (sin θ cos φ, sin θ sin φ, cos θ)``,
-    the same axis as :func:`emi_response`. The amplitude enters linearly, so the
+    The moment is ``amplitude · a`` with ``a = (cos I sin A, cos I cos A, -sin I)``
+    (east, north, up), the same axis as :func:`emi_response`. The amplitude enters linearly, so the
     fits solve it (and the moment) by linear least squares.
 
     Parameters
@@ -335,9 +407,9 @@ def mag_anomaly_induced(
         Sensor coordinates (m).
     target_easting, target_northing, depth : float
         Target position (m); ``depth`` > 0 below ``upward = 0``.
-    inclination, azimuth : float
-        Moment direction (degrees): from the upward vertical, and counter-clockwise
-        from east.
+    axis_inclination, axis_azimuth : float
+        Moment direction (degrees): below the horizontal (positive down), and
+        clockwise from grid north.
     amplitude : float
         Moment magnitude (A·m²); negative reverses the direction.
     field_inclination, field_declination : float
@@ -351,11 +423,11 @@ def mag_anomaly_induced(
     Examples
     --------
     >>> round(float(mag_anomaly_induced(0.0, 0.0, 0.0, target_easting=0.0,
-    ...       target_northing=0.0, depth=1.0, inclination=180.0, azimuth=0.0,
+    ...       target_northing=0.0, depth=1.0, axis_inclination=90.0, axis_azimuth=0.0,
     ...       amplitude=1.0, field_inclination=90.0, field_declination=0.0)), 9)
     200.0
     """
-    axis = _axis(inclination, azimuth)
+    axis = axis_vector(axis_inclination, axis_azimuth)
     amplitude = check_number("amplitude", amplitude, unit=" A·m²")
     return mag_anomaly(
         easting,
@@ -398,8 +470,8 @@ def emi_jacobian(
     depth,
     m1,
     m2,
-    inclination,
-    azimuth,
+    axis_inclination,
+    axis_azimuth,
 ):
     """Analytic Jacobian of :func:`emi_response` with respect to its seven parameters.
 
@@ -407,7 +479,7 @@ def emi_jacobian(
     ----------
     easting, northing, upward : array_like
         Sensor coordinates (m).
-    target_easting, target_northing, depth, m1, m2, inclination, azimuth
+    target_easting, target_northing, depth, m1, m2, axis_inclination, axis_azimuth
         As in :func:`emi_response` (angles in degrees).
 
     Returns
@@ -417,18 +489,19 @@ def emi_jacobian(
     jacobian : ndarray
         Shape ``coordinates.shape + (7,)``; the last axis follows
         :data:`EMI_PARAMETERS`. Units: mV/m for the position and depth columns,
-        1/m⁶ for ``m1`` and ``m2``, and mV per **radian** for the two angles
-        (divide by 180/π for per degree).
+        1/m⁶ for ``m1`` and ``m2``, and mV per **degree** for the two angles.
 
     Examples
     --------
     >>> value, jac = emi_jacobian([0.0, 0.5], 0.0, 0.4, target_easting=0.0,
-    ...     target_northing=0.0, depth=0.5, m1=1.0, m2=4.0, inclination=90.0, azimuth=0.0)
+    ...     target_northing=0.0, depth=0.5, m1=1.0, m2=4.0, axis_inclination=0.0,
+    ...     axis_azimuth=90.0)
     >>> jac.shape
     (2, 7)
     """
     shape, flat = sensor_arrays(easting, northing, upward)
-    _axis(inclination, azimuth)
+    axis_vector(axis_inclination, axis_azimuth)
+    theta, phi = kernel_angles(float(axis_inclination), float(axis_azimuth))
     params = np.array(
         [
             check_number("target_easting", target_easting, unit=" m"),
@@ -436,11 +509,16 @@ def emi_jacobian(
             _depth(depth),
             check_number("m1", m1),
             check_number("m2", m2),
-            math.radians(inclination),
-            math.radians(azimuth),
+            theta,
+            phi,
         ]
     )
-    return _jacobian("emi", flat, shape, params)
+    value, jac = _jacobian("emi", flat, shape, params)
+    # per radian of (θ, φ) -> per degree of (axis_inclination, axis_azimuth):
+    # dθ/dI = +1, dφ/dA = -1
+    jac[..., 5] *= math.pi / 180.0
+    jac[..., 6] *= -math.pi / 180.0
+    return value, jac
 
 
 def mag_jacobian(

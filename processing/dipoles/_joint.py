@@ -6,13 +6,12 @@ Conventions (axes, angles, units): ``docs/conventions.md``.
 from __future__ import annotations
 
 import itertools
-import math
 
 import numpy as np
 
 from .._validation import check_option
 from ..errors import ValueRangeError
-from ._forward import KINDS, PARAMETER_NAMES
+from ._forward import KINDS, PARAMETER_NAMES, kernel_angles
 from ._linear import axisymmetric, tensor_matrix
 from ._problem import AMPLITUDE_COLUMNS, DipoleProblem, least_squares_from, multistart, polish
 from ._results import summarise
@@ -83,7 +82,7 @@ def _joint_start(problem, full, lower, upper):
         problem.data,
         full.reshape(count, size)[:, :3],
         direction=problem.direction,
-        weights=problem.weights,
+        noise=None if problem.weights is None else 1.0 / problem.weights,
         depth_bounds=(lower[2], upper[2]),
     )
     if problem.kind == "emi":
@@ -96,7 +95,8 @@ def _joint_start(problem, full, lower, upper):
         for combo in combos:
             parts = []
             for d, c in enumerate(combo):
-                m1, m2, theta, phi = readings[d][c]
+                m1, m2, inclination, azimuth = readings[d][c]
+                theta, phi = kernel_angles(inclination, azimuth)
                 parts.append([*found[d], max(m1, 1e-6), max(m2, 1e-6), theta, phi])
             starts.append(np.concatenate(parts))
     else:
@@ -157,7 +157,7 @@ def refine_joint(
     --------
     >>> from processing.dipoles import emi_response, fit_seeded
     >>> e, n = np.meshgrid(np.arange(-1.5, 1.51, 0.5), np.arange(-1.5, 1.51, 0.05))
-    >>> one = dict(depth=0.5, m1=5.0, m2=30.0, inclination=90.0, azimuth=30.0)
+    >>> one = dict(depth=0.5, m1=5.0, m2=30.0, axis_inclination=0.0, axis_azimuth=60.0)
     >>> data = (emi_response(e, n, 0.4, target_easting=-0.4, target_northing=0.0, **one)
     ...         + emi_response(e, n, 0.4, target_easting=0.5, target_northing=0.3, **one))
     >>> starts = fit_seeded("emi", e, n, 0.4, data, [(-0.3, 0.1), (0.4, 0.2)], n_starts=0)
@@ -179,17 +179,12 @@ def refine_joint(
     lower1, upper1 = default_bounds(kind, flat, bounds)
     count = len(fits)
     lower, upper = np.tile(lower1, count), np.tile(upper1, count)
-    start = np.concatenate(
-        [
-            [
-                math.radians(f.parameters[name])
-                if name in ("inclination", "azimuth") and kind == "emi"
-                else f.parameters[name]
-                for name in names
-            ]
-            for f in fits
-        ]
-    )
+    start = np.concatenate([[f.parameters[name] for name in names] for f in fits])
+    if kind == "emi":  # public degrees -> the kernels' (θ, φ) in radians
+        for k, f in enumerate(fits):
+            start[k * size + 5 : k * size + 7] = kernel_angles(
+                f.parameters["axis_inclination"], f.parameters["axis_azimuth"]
+            )
     problem = DipoleProblem(kind, flat, data, weights, direction, count, {})
     if search and count > 1:
         start = np.clip(start, lower, upper)

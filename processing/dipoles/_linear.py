@@ -22,9 +22,16 @@ import math
 import numpy as np
 from numba import jit, prange
 
+from .._validation import check_noise
+from ._forward import canonical_axis
 from ._kernels import MU0_4PI, NT_PER_TESLA
 
-__all__ = ["axisymmetric", "best_tensor", "mag_design", "tensor_design"]
+__all__ = ["TENSOR_ENTRIES", "axisymmetric", "best_tensor", "mag_design", "tensor_design"]
+
+#: The six independent entries of a symmetric EMI polarisability tensor (mV·m⁶), in the
+#: order of :func:`tensor_design`'s columns: ``m_ee`` is east-east, ``m_en`` east-north,
+#: ``m_eu`` east-up and so on (e = east, n = north, u = up).
+TENSOR_ENTRIES = ("m_ee", "m_nn", "m_uu", "m_en", "m_eu", "m_nu")
 
 
 #: μ0/4π in nT·m³/(A·m²): a unit moment's field scale.
@@ -44,17 +51,19 @@ def tensor_design(easting, northing, upward, target):
     Returns
     -------
     ndarray
-        Shape (m, n, 6): the response per unit ``Mxx, Myy, Mzz, Mxy, Mxz, Myz``.
+        Shape (m, n, 6): the response per unit tensor entry, in the order of
+        :data:`TENSOR_ENTRIES` (``m_ee, m_nn, m_uu, m_en, m_eu, m_nu``).
 
     Examples
     --------
-    A unit isotropic tensor (``Mxx = Myy = Mzz = 1``) gives |h|², i.e. m1 = m2 = 1:
+    A unit isotropic tensor (``m_ee = m_nn = m_uu = 1``) gives |h|², i.e. m1 = m2 = 1:
 
     >>> from processing.dipoles import emi_response
     >>> a = tensor_design(np.array([0.3]), np.array([0.1]), np.array([0.4]),
     ...                   np.array([[0.0, 0.0, 0.5]]))
     >>> bool(np.isclose(a[0, 0, :3].sum(), emi_response(0.3, 0.1, 0.4, target_easting=0.0,
-    ...      target_northing=0.0, depth=0.5, m1=1, m2=1, inclination=0, azimuth=0)))
+    ...      target_northing=0.0, depth=0.5, m1=1, m2=1, axis_inclination=90.0,
+    ...      axis_azimuth=0.0)))
     True
     """
     target = np.atleast_2d(np.asarray(target, float))
@@ -220,8 +229,42 @@ def linear_fit(easting, northing, upward, data, weights, target, direction, held
     return coef, np.maximum(float(wd @ wd) - drop, 0.0)
 
 
-def best_tensor(easting, northing, upward, data, target, weights=None):
+def noise_weights(noise, size):
+    """Weights 1 / noise (one per datum) of an optional noise, or None.
+
+    Parameters
+    ----------
+    noise : float or array_like or None
+        Standard deviation of each datum (the data's unit), or one for all.
+    size : int
+        Number of data.
+
+    Returns
+    -------
+    ndarray or None
+    """
+    if noise is None:
+        return None
+    return 1.0 / check_noise(noise, size)
+
+
+def best_tensor(easting, northing, upward, data, target, noise=None):
     """Best tensor (3 × 3, mV·m⁶) and residual sum of squares at one trial position.
+
+    Parameters
+    ----------
+    easting, northing, upward, data : array_like
+        Sensor positions (m) and EMI readings (mV), shape (n,).
+    target : (float, float, float)
+        Trial position (easting, northing, depth) in metres.
+    noise : float or array_like, optional
+        Standard deviation of each datum (mV); residuals are divided by it.
+
+    Returns
+    -------
+    (ndarray, float)
+        The tensor, rows and columns (east, north, up), and the residual sum of
+        squares (divided by the noise when given).
 
     Examples
     --------
@@ -229,7 +272,7 @@ def best_tensor(easting, northing, upward, data, target, weights=None):
     >>> e, n = np.meshgrid(np.linspace(-1, 1, 21), np.linspace(-1, 1, 41))
     >>> e, n = e.ravel(), n.ravel(); up = np.full(e.size, 0.4)
     >>> d = emi_response(e, n, up, target_easting=0.1, target_northing=0.0, depth=0.6,
-    ...                  m1=5.0, m2=30.0, inclination=90.0, azimuth=0.0)
+    ...                  m1=5.0, m2=30.0, axis_inclination=0.0, axis_azimuth=90.0)
     >>> m, rss = best_tensor(e, n, up, d, (0.1, 0.0, 0.6))
     >>> np.round(np.diag(m), 6).tolist(), bool(rss < 1e-9 * (d @ d))
     ([30.0, 5.0, 5.0], True)
@@ -239,7 +282,7 @@ def best_tensor(easting, northing, upward, data, target, weights=None):
         np.asarray(northing, float),
         np.asarray(upward, float),
         np.asarray(data, float),
-        weights,
+        noise_weights(noise, np.size(data)),
         np.atleast_2d(np.asarray(target, float)),
         None,
     )
@@ -252,7 +295,7 @@ def tensor_matrix(c):
 
 
 def axisymmetric(tensor):
-    """The report's (m1, m2, inclination, azimuth) nearest a tensor: axial and plate-like.
+    """The report's axisymmetric (m1, m2, axis) nearest a tensor: axial and plate-like.
 
     The axis is the eigenvector whose eigenvalue stands apart: the largest for a
     rod-like (axial, m2 > m1) reading, the smallest for a plate-like one; ``m1`` is
@@ -260,14 +303,16 @@ def axisymmetric(tensor):
 
     Returns
     -------
-    list of (m1, m2, inclination, azimuth)
-        The axial reading first, then the plate-like one; angles in radians.
+    list of (m1, m2, axis_inclination, axis_azimuth)
+        The axial reading first, then the plate-like one; angles in degrees, the
+        axis in the canonical form of :func:`processing.dipoles.fit_emi` (azimuth
+        clockwise from grid north in [0, 180), inclination below the horizontal).
 
     Examples
     --------
     >>> readings = axisymmetric(np.diag([4.0, 4.0, 20.0]))
     >>> [round(float(x), 6) for x in readings[0]]
-    [4.0, 20.0, 0.0, 0.0]
+    [4.0, 20.0, -90.0, 0.0]
     """
     values, vectors = np.linalg.eigh(0.5 * (tensor + tensor.T))
     values = np.clip(values, 0.0, None)
@@ -276,12 +321,16 @@ def axisymmetric(tensor):
         a = vectors[:, axis_index]
         if a[2] < 0:
             a = -a
+        inclination, azimuth, _ = canonical_axis(
+            math.degrees(math.asin(float(np.clip(-a[2], -1.0, 1.0)))),
+            math.degrees(math.atan2(float(a[0]), float(a[1]))),
+        )
         out.append(
             (
                 float(np.mean(values[list(others)])),
                 float(values[axis_index]),
-                math.acos(float(np.clip(a[2], -1.0, 1.0))),
-                math.atan2(float(a[1]), float(a[0])),
+                inclination,
+                azimuth,
             )
         )
     return out

@@ -95,7 +95,7 @@ def fit_multi(
     --------
     >>> from processing.dipoles import emi_response
     >>> e, n = np.meshgrid(np.arange(-1.5, 1.51, 0.25), np.arange(-1.5, 1.51, 0.05))
-    >>> one = dict(depth=0.4, m1=10.0, m2=40.0, inclination=90.0, azimuth=0.0)
+    >>> one = dict(depth=0.4, m1=10.0, m2=40.0, axis_inclination=0.0, axis_azimuth=90.0)
     >>> data = (emi_response(e, n, 0.4, target_easting=-0.4, target_northing=0.0, **one)
     ...         + emi_response(e, n, 0.4, target_easting=0.4, target_northing=0.1, **one))
     >>> result = fit_multi("emi", e, n, 0.4, data, max_dipoles=2, n_starts=2)
@@ -279,7 +279,7 @@ def fit_seeded(
     --------
     >>> from processing.dipoles import emi_response
     >>> e, n = np.meshgrid(np.arange(-1.5, 1.51, 0.5), np.arange(-1.5, 1.51, 0.05))
-    >>> one = dict(depth=0.5, m1=5.0, m2=30.0, inclination=90.0, azimuth=30.0)
+    >>> one = dict(depth=0.5, m1=5.0, m2=30.0, axis_inclination=0.0, axis_azimuth=60.0)
     >>> data = (emi_response(e, n, 0.4, target_easting=-0.4, target_northing=0.0, **one)
     ...         + emi_response(e, n, 0.4, target_easting=0.5, target_northing=0.3, **one))
     >>> result = fit_seeded("emi", e, n, 0.4, data, [(-0.3, 0.1), (0.4, 0.2)], n_starts=1)

@@ -10,12 +10,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ._forward import PARAMETER_NAMES, emi_response, mag_anomaly
+from ._forward import PARAMETER_NAMES, canonical_axis, emi_response, mag_anomaly, public_angles
 
 __all__ = ["DipoleFit", "MultiDipoleFit"]
-
-
-_ANGLES = {"emi": (5, 6), "mag": ()}
 
 
 @dataclass(frozen=True)
@@ -29,8 +26,10 @@ class DipoleFit:
     parameters : dict
         Fitted values. EMI: the names of :data:`EMI_PARAMETERS` (m, mV·m⁶, degrees).
         Magnetic: :data:`MAG_PARAMETERS` (m, A·m²) plus the derived ``amplitude``
-        (A·m², ≥ 0), ``inclination`` (0–180°) and ``azimuth`` (0–360°) of the moment.
-        EMI angles are in the canonical range described in :func:`fit_emi`.
+        (A·m², ≥ 0) and direction of the moment, ``axis_inclination`` (−90° to 90°,
+        below the horizontal, positive down) and ``axis_azimuth`` (0° to 360°,
+        clockwise from grid north). The EMI axis is in the canonical form described
+        in :func:`processing.dipoles.fit_emi` (``axis_azimuth`` in [0°, 180°)).
     uncertainties : dict
         1-σ uncertainties, same keys and units; 0 for fixed parameters and ``inf``
         for parameters the data do not constrain (e.g. the azimuth of a vertical or
@@ -91,7 +90,7 @@ class DipoleFit:
         >>> from processing.dipoles import emi_response, fit_emi
         >>> e, n = np.meshgrid(np.arange(-1, 1.01, 0.1), np.arange(-1, 1.01, 0.1))
         >>> data = emi_response(e, n, 0.4, target_easting=0.1, target_northing=0.0,
-        ...     depth=0.5, m1=10.0, m2=30.0, inclination=90.0, azimuth=45.0)
+        ...     depth=0.5, m1=10.0, m2=30.0, axis_inclination=0.0, axis_azimuth=45.0)
         >>> fit = fit_emi(e, n, 0.4, data, n_starts=2)
         >>> bool(np.allclose(fit.predict(e, n, 0.4), data, atol=1e-6))
         True
@@ -110,8 +109,8 @@ class DipoleFit:
                 **common,
                 m1=p["m1"],
                 m2=p["m2"],
-                inclination=p["inclination"],
-                azimuth=p["azimuth"],
+                axis_inclination=p["axis_inclination"],
+                axis_azimuth=p["axis_azimuth"],
             )
         return mag_anomaly(
             easting,
@@ -206,23 +205,24 @@ def summarise(problem, result, n_starts, noise_known, field_angles):
     # Full-vector covariance (fixed parameters: zero variance).
     full_cov = np.zeros((full.size, full.size))
     full_cov[np.ix_(problem.free, problem.free)] = covariance
-    signs = np.ones(full.size)
+    # d(public parameter)/d(kernel parameter): 1 but for the EMI angles, which go from
+    # the kernels' (θ, φ) in radians to the canonical (axis_inclination, axis_azimuth)
+    # in degrees, the one conversion out (dI/dθ = ±180/π, dA/dφ = -180/π).
+    scale = np.ones(full.size)
     for k in range(problem.n_dipoles):
         if kind == "emi":
             i_t, i_p = k * size + 5, k * size + 6
-            full[i_t], full[i_p], signs[i_t] = _canonical_emi_angles(full[i_t], full[i_p])
-    full_cov = full_cov * np.outer(signs, signs)
-    degrees = np.ones(full.size)
-    for k in range(problem.n_dipoles):
-        for j in _ANGLES[kind]:
-            degrees[k * size + j] = 180.0 / math.pi
-    public_cov = full_cov * np.outer(degrees, degrees)
+            theta, phi, sign = _canonical_emi_angles(full[i_t], full[i_p])
+            full[i_t], full[i_p], end = canonical_axis(*public_angles(theta, phi))
+            scale[i_t] = sign * end * 180.0 / math.pi
+            scale[i_p] = -180.0 / math.pi
+    public_cov = full_cov * np.outer(scale, scale)
     # inf · 0 on fixed rows gives NaN; a fixed parameter has zero variance.
     public_cov[np.isnan(public_cov)] = 0.0
     fits = []
     for k in range(problem.n_dipoles):
         block = slice(k * size, (k + 1) * size)
-        params = full[block] * degrees[block]
+        params = full[block]
         cov = public_cov[block, block]
         free_local = [i - k * size for i in problem.free if k * size <= i < (k + 1) * size]
         names = PARAMETER_NAMES[kind]
@@ -256,28 +256,33 @@ def summarise(problem, result, n_starts, noise_known, field_angles):
 
 
 def _moment_angles(parameters, uncertainties, cov):
-    """Add amplitude, inclination and azimuth of a moment, with propagated 1-σ."""
+    """Add amplitude, axis_inclination and axis_azimuth of a moment, with propagated 1-σ."""
     m = np.array([parameters["moment_e"], parameters["moment_n"], parameters["moment_u"]])
     amplitude = float(np.linalg.norm(m))
     rho = math.hypot(m[0], m[1])
     parameters["amplitude"] = amplitude
-    parameters["inclination"] = math.degrees(math.acos(m[2] / amplitude)) if amplitude else 0.0
-    parameters["azimuth"] = math.degrees(math.atan2(m[1], m[0])) % 360.0
+    parameters["axis_inclination"] = (
+        math.degrees(math.asin(max(-1.0, min(1.0, -m[2] / amplitude)))) if amplitude else 0.0
+    )
+    parameters["axis_azimuth"] = math.degrees(math.atan2(m[0], m[1])) % 360.0
     if amplitude == 0 or rho == 0 or not np.all(np.isfinite(cov)):
-        uncertainties.update(amplitude=np.inf, inclination=np.inf, azimuth=np.inf)
+        uncertainties.update(amplitude=np.inf, axis_inclination=np.inf, axis_azimuth=np.inf)
         return
     a2 = amplitude * amplitude
-    # Derivatives of (|m|, θ, φ) with respect to (m_e, m_n, m_u); angles in degrees.
+    # Derivatives of (|m|, axis_inclination, axis_azimuth) with respect to (m_e, m_n,
+    # m_u); angles in degrees.
     d = np.array(
         [
             m / amplitude,
             np.array([m[2] * m[0] / (a2 * rho), m[2] * m[1] / (a2 * rho), -rho / a2])
             * 180.0
             / math.pi,
-            np.array([-m[1] / rho**2, m[0] / rho**2, 0.0]) * 180.0 / math.pi,
+            np.array([m[1] / rho**2, -m[0] / rho**2, 0.0]) * 180.0 / math.pi,
         ]
     )
     sigma = np.sqrt(np.clip(np.diag(d @ cov @ d.T), 0.0, None))
     uncertainties.update(
-        amplitude=float(sigma[0]), inclination=float(sigma[1]), azimuth=float(sigma[2])
+        amplitude=float(sigma[0]),
+        axis_inclination=float(sigma[1]),
+        axis_azimuth=float(sigma[2]),
     )

@@ -20,7 +20,14 @@ import numpy as np
 from numba import jit, prange
 from scipy.optimize import least_squares
 
-from ._linear import axisymmetric, cholesky_solve, linear_design, linear_fit, tensor_matrix
+from ._linear import (
+    axisymmetric,
+    cholesky_solve,
+    linear_design,
+    linear_fit,
+    noise_weights,
+    tensor_matrix,
+)
 
 __all__ = ["SEARCH_DEPTHS", "candidates", "joint_positions"]
 
@@ -93,7 +100,7 @@ def candidates(
     centre,
     *,
     direction=None,
-    weights=None,
+    noise=None,
     radius=0.5,
     step=0.125,
     depth_bounds=(0.01, 10.0),
@@ -110,8 +117,9 @@ def candidates(
         Centre of the horizontal search (m), e.g. a pick.
     direction : ndarray, optional
         Main-field unit vector; required for ``kind="mag"``.
-    weights : ndarray, optional
-        1 / standard deviation per datum.
+    noise : float or ndarray, optional
+        Standard deviation of each datum (mV or nT), or one for all; residuals are
+        divided by it, as in :func:`processing.dipoles.fit_emi`.
     radius, step : float
         Half-width and step (m) of the horizontal search grid.
     depth_bounds : (float, float)
@@ -123,8 +131,9 @@ def candidates(
     -------
     list of ndarray
         Parameter vectors, best position first. EMI: ``(easting, northing, depth,
-        m1, m2, inclination, azimuth)`` (angles in radians), the axial and the
-        plate-like reading of each position; magnetics: ``(easting, northing,
+        m1, m2, axis_inclination, axis_azimuth)`` (angles in degrees, the axis as
+        :func:`axisymmetric` gives it), the axial and the plate-like reading of each
+        position; magnetics: ``(easting, northing,
         depth, moment_e, moment_n, moment_u)``.
 
     Examples
@@ -133,11 +142,12 @@ def candidates(
     >>> e, n = np.meshgrid(np.linspace(-1, 1, 5), np.linspace(-1, 1, 41))
     >>> e, n = e.ravel(), n.ravel(); up = np.full(e.size, 0.4)
     >>> d = emi_response(e, n, up, target_easting=0.2, target_northing=-0.1, depth=0.7,
-    ...                  m1=4.0, m2=40.0, inclination=60.0, azimuth=20.0)
+    ...                  m1=4.0, m2=40.0, axis_inclination=-30.0, axis_azimuth=70.0)
     >>> best = candidates("emi", e, n, up, d, (0.0, 0.0))[0]
     >>> np.round(best[:5], 3).tolist()
     [0.2, -0.1, 0.7, 4.0, 40.0]
     """
+    weights = noise_weights(noise, np.size(data))
     offsets = np.arange(-radius, radius + 0.5 * step, step)
     depths = _trial_depths(depth_bounds)
     ge, gn, gd = np.meshgrid(centre[0] + offsets, centre[1] + offsets, depths, indexing="ij")
@@ -164,8 +174,8 @@ def candidates(
         if kind == "mag":
             out.append(np.concatenate([target, coef]))
             continue
-        for m1, m2, theta, phi in axisymmetric(tensor_matrix(coef)):
-            out.append(np.array([*target, max(m1, 1e-6), max(m2, 1e-6), theta, phi]))
+        for m1, m2, inclination, azimuth in axisymmetric(tensor_matrix(coef)):
+            out.append(np.array([*target, max(m1, 1e-6), max(m2, 1e-6), inclination, azimuth]))
     return out
 
 
@@ -224,7 +234,7 @@ def joint_positions(
     positions,
     *,
     direction=None,
-    weights=None,
+    noise=None,
     radius=0.5,
     step=0.125,
     depth_bounds=(0.01, 10.0),
@@ -252,7 +262,7 @@ def joint_positions(
         Sensor positions (m) and readings (mV or nT), shape (n,).
     positions : array_like
         Shape (k, 3): starting (easting, northing, depth) of each dipole (m).
-    direction, weights, radius, step, depth_bounds
+    direction, noise, radius, step, depth_bounds
         As in :func:`candidates`.
     rounds : int
         Most sweeps over the dipoles (fewer when a sweep moves none).
@@ -260,9 +270,9 @@ def joint_positions(
     Returns
     -------
     (ndarray, ndarray, float)
-        Positions (k, 3), linear parts (k, 6) tensor entries ``Mxx, Myy, Mzz, Mxy,
-        Mxz, Myz`` for EMI or (k, 3) moments for magnetics, and the residual sum of
-        squares (weighted).
+        Positions (k, 3), linear parts (k, 6) tensor entries in the order of
+        :data:`processing.dipoles.TENSOR_ENTRIES` for EMI or (k, 3) moments for
+        magnetics, and the residual sum of squares (divided by the noise).
 
     Examples
     --------
@@ -271,7 +281,7 @@ def joint_positions(
     >>> from processing.dipoles import emi_response
     >>> e, n = np.meshgrid(np.linspace(-1.5, 1.5, 7), np.linspace(-1.5, 1.5, 61))
     >>> e, n = e.ravel(), n.ravel(); up = np.full(e.size, 0.4)
-    >>> one = dict(m1=4.0, m2=30.0, inclination=60.0, azimuth=20.0)
+    >>> one = dict(m1=4.0, m2=30.0, axis_inclination=-30.0, axis_azimuth=70.0)
     >>> d = (emi_response(e, n, up, target_easting=-0.3, target_northing=0.1, depth=0.5, **one)
     ...      + emi_response(e, n, up, target_easting=0.3, target_northing=0.0, depth=0.8, **one))
     >>> found, _, _ = joint_positions("emi", e, n, up, d, [(-0.5, 0.3, 0.4), (0.1, 0.2, 0.5)])
@@ -281,7 +291,8 @@ def joint_positions(
     start = np.atleast_2d(np.asarray(positions, float))
     k = start.shape[0]
     p = 6 if kind == "emi" else 3
-    w = np.ones(data.size) if weights is None else np.asarray(weights, float)
+    weights = noise_weights(noise, np.size(data))
+    w = np.ones(data.size) if weights is None else weights
     wd = w * data
     low, high = depth_bounds
 

@@ -14,12 +14,13 @@ import math
 
 import numpy as np
 
-from .._validation import check_number
+from .._validation import check_noise, check_number
 from ..errors import ColumnError, ValueRangeError
 from ._forward import (
     MAG_PARAMETERS,
     PARAMETER_NAMES,
     field_direction,
+    kernel_angles,
     sensor_arrays,
 )
 from ._problem import DipoleProblem, multistart
@@ -62,8 +63,8 @@ def default_bounds(kind, flat, bounds):
         table.update(
             m1=(0.0, np.inf),
             m2=(0.0, np.inf),
-            inclination=(-np.inf, np.inf),
-            azimuth=(-np.inf, np.inf),
+            axis_inclination=(-np.inf, np.inf),
+            axis_azimuth=(-np.inf, np.inf),
         )
     else:
         table.update({name: (-np.inf, np.inf) for name in MAG_PARAMETERS[3:]})
@@ -73,10 +74,10 @@ def default_bounds(kind, flat, bounds):
                 f"bounds names an unknown parameter {name!r}",
                 fix=f"use names from {', '.join(PARAMETER_NAMES[kind])}",
             )
-        if name in ("inclination", "azimuth"):
+        if name in ("axis_inclination", "axis_azimuth"):
             raise ValueRangeError(
                 "EMI angles are fitted unbounded and then mapped to a canonical range",
-                fix="leave inclination and azimuth out of bounds",
+                fix="leave axis_inclination and axis_azimuth out of bounds",
             )
         low, high = (float(v) for v in pair)
         if not low < high:
@@ -123,14 +124,7 @@ def fit_data(easting, northing, upward, data, noise, n_parameters):
     if noise is None:
         weights = None
     else:
-        noise = np.broadcast_to(np.asarray(noise, dtype=np.float64), shape).ravel()
-        if not np.all(np.isfinite(noise) & (noise > 0)):
-            raise ValueRangeError(
-                "noise must be positive and finite (data units)",
-                column="noise",
-                fix="pass the standard deviation of each datum, or None",
-            )
-        weights = 1.0 / noise
+        weights = 1.0 / check_noise(noise, shape)
     return flat, data, weights
 
 
@@ -230,16 +224,19 @@ def search_starts(kind, flat, data, weights, centre, lower, upper, direction, fi
         data,
         centre,
         direction=direction,
-        weights=weights,
+        noise=None if weights is None else 1.0 / weights,
         radius=0.0 if located else 0.5,
         depth_bounds=(lower[2], upper[2]),
         keep=1 if located else 2,
     )
+    if kind == "emi":  # public degrees -> the kernels' (θ, φ) in radians
+        for s in starts:
+            s[5:7] = kernel_angles(s[5], s[6])
     return [np.clip(s, lower, upper) for s in starts]
 
 
 def strike_guess(flat, values, index):
-    """Azimuth (radians) of the principal axis of the half-maximum region."""
+    """The kernels' φ (radians, counter-clockwise from east) of the half-maximum region's axis."""
     strength = values
     mask = strength >= 0.5 * strength[index]
     if mask.sum() < 3:
@@ -269,7 +266,11 @@ def _start_vector(kind, user, lower, upper):
     for i, name in enumerate(names):
         if name in user:
             value = check_number(f"start[{name!r}]", user[name])
-            params[i] = math.radians(value) if name in ("inclination", "azimuth") else value
+            params[i] = value
+            if name == "axis_inclination":
+                params[i] = kernel_angles(value, 0.0)[0]
+            elif name == "axis_azimuth":
+                params[i] = kernel_angles(0.0, value)[1]
     return params
 
 
@@ -376,23 +377,24 @@ def fit_emi(
     Returns
     -------
     DipoleFit
-        ``kind="emi"``. Angles are canonical: the axes ``a`` and ``-a`` are the same
-        target, so the fit reports the one with azimuth φ ∈ [0°, 180°) and
-        inclination θ ∈ [0°, 180°]; θ > 90° means the end towards φ dips down.
-        This keeps horizontal targets (θ ≈ 90°, the common case) continuous; a
-        vertical target may read θ ≈ 0° or ≈ 180°, and φ ≈ 0° and ≈ 180° are the
-        same horizontal strike. ``m1 > m2`` (plate-like clutter) is allowed.
+        ``kind="emi"``. The axis is canonical: the axes ``a`` and ``-a`` are the
+        same target, so the fit reports the end with ``axis_azimuth`` in [0°, 180°)
+        (clockwise from grid north) and ``axis_inclination`` in [−90°, 90°] (below
+        the horizontal, positive down): ``axis_inclination > 0`` means the end
+        towards ``axis_azimuth`` dips down. A vertical target may read ±90°, and a
+        strike near north-south may read ``axis_azimuth`` ≈ 0° or ≈ 180° (the same
+        line). ``m1 > m2`` (plate-like clutter) is allowed.
 
     Examples
     --------
     >>> from processing.dipoles import emi_response
     >>> e, n = np.meshgrid(np.arange(-1.5, 1.51, 0.5), np.arange(-2, 2.01, 0.05))
     >>> data = emi_response(e, n, 0.4, target_easting=0.0, target_northing=0.0,
-    ...     depth=0.75, m1=10.0, m2=20.0, inclination=90.0, azimuth=90.0)
+    ...     depth=0.75, m1=10.0, m2=20.0, axis_inclination=0.0, axis_azimuth=0.0)
     >>> fit = fit_emi(e, n, 0.4, data, n_starts=3)
     >>> {k: round(v, 4) + 0.0 for k, v in fit.parameters.items()}  # doctest: +NORMALIZE_WHITESPACE
     {'target_easting': 0.0, 'target_northing': 0.0, 'depth': 0.75, 'm1': 10.0, 'm2': 20.0,
-     'inclination': 90.0, 'azimuth': 90.0}
+     'axis_inclination': 0.0, 'axis_azimuth': 0.0}
     """
     return _fit(
         "emi",
@@ -449,9 +451,10 @@ def fit_mag(
     Returns
     -------
     DipoleFit
-        ``kind="mag"``; ``parameters`` also holds ``amplitude`` (A·m²),
-        ``inclination`` (0–180° from up) and ``azimuth`` (0–360° from east) of the
-        moment.
+        ``kind="mag"``; ``parameters`` also holds the moment's ``amplitude`` (A·m²)
+        and direction: ``axis_inclination`` (−90° to 90°, below the horizontal,
+        positive down) and ``axis_azimuth`` (0° to 360°, clockwise from grid north)
+        of the end the moment points to.
 
     Examples
     --------
@@ -529,7 +532,7 @@ def fit_emi_grid(grid_easting, grid_northing, values, upward, **kwargs):
     >>> ge, gn = np.arange(-1.5, 1.51, 0.1), np.arange(-1.5, 1.51, 0.1)
     >>> e, n = np.meshgrid(ge, gn)
     >>> grid = emi_response(e, n, 0.4, target_easting=0.0, target_northing=0.0,
-    ...     depth=0.6, m1=5.0, m2=25.0, inclination=45.0, azimuth=30.0)
+    ...     depth=0.6, m1=5.0, m2=25.0, axis_inclination=-45.0, axis_azimuth=60.0)
     >>> grid[:3, :3] = np.nan
     >>> fit = fit_emi_grid(ge, gn, grid, 0.4, n_starts=2)
     >>> fit.n_points, round(fit.parameters["depth"], 4)
