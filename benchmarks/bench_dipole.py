@@ -81,7 +81,7 @@ def forward_benchmark(repeats=30):
     }
     emi = timed(
         lambda: dipoles.emi_response(
-            east, north, up, m1=10.0, m2=30.0, inclination=60.0, azimuth=20.0, **target
+            east, north, up, m1=10.0, m2=30.0, axis_inclination=-30.0, axis_azimuth=70.0, **target
         ),
         repeats,
     )
@@ -119,8 +119,8 @@ def fit_benchmark(repeats=10):
         depth=0.6,
         m1=5.0,
         m2=25.0,
-        inclination=60.0,
-        azimuth=120.0,
+        axis_inclination=-30.0,
+        axis_azimuth=330.0,
     )
     emi_data = emi_clean + rng.normal(scale=0.005 * emi_clean.max(), size=emi_clean.shape)
     mag_clean = dipoles.mag_anomaly(
@@ -145,8 +145,8 @@ def fit_benchmark(repeats=10):
         depth=0.7,
         m1=20.0,
         m2=80.0,
-        inclination=90.0,
-        azimuth=0.0,
+        axis_inclination=0.0,
+        axis_azimuth=90.0,
     )
     two = two + rng.normal(scale=0.005 * two.max(), size=two.shape)
     multi = timed(lambda: dipoles.fit_multi("emi", east, north, 0.4, two, max_dipoles=3), 3)

@@ -49,8 +49,8 @@ def make_survey(n_fixes, path, **options):
             float(rng.uniform(0.3, 0.9)),
             10.0,
             40.0,
-            90.0,
-            float(rng.uniform(0, 180)),
+            0.0,  # axis_inclination: horizontal
+            360.0 - float(rng.uniform(0, 180)),  # axis_azimuth_from_pass, clockwise
             0.5,
         )
         for _ in range(max(1, n_passes // 20))

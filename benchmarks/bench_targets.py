@@ -48,7 +48,8 @@ def held_out_targets(rng, *, n_targets=10, n_pairs=3, n_passes=12, pass_length=1
     for a, c in pos:
         m1 = rng.uniform(3.0, 10.0)
         m2 = float(np.clip(m1 * rng.uniform(2.0, 10.0), 10.0, 100.0))
-        inclination = float(np.degrees(np.arccos(rng.uniform(-1, 1))))
+        # below the horizontal, uniform over the sphere (θ from the vertical, minus 90°)
+        axis_inclination = float(np.degrees(np.arccos(rng.uniform(-1, 1)))) - 90.0
         targets.append(
             BuriedTarget(
                 float(a),
@@ -56,8 +57,8 @@ def held_out_targets(rng, *, n_targets=10, n_pairs=3, n_passes=12, pass_length=1
                 float(rng.uniform(0.3, 1.0)),
                 float(m1),
                 m2,
-                inclination,
-                float(rng.uniform(0, 360)),
+                axis_inclination,
+                360.0 - float(rng.uniform(0, 360)),  # clockwise from the pass direction
                 float(rng.uniform(0.05, 1.0)),
             )
         )

@@ -20,11 +20,11 @@ START = pd.Timestamp("2024-05-14T14:02:00Z")
 FIELD = (65.0, 2.0)  # Earth's field inclination, declination (degrees)
 #: Buried objects (layout frame: along the passes, across them, from pass 1's start).
 TARGETS = (
-    BuriedTarget(1.6, 0.75, 0.75, 10.0, 20.0, 90.0, 90.0, 0.4),  # report Table 1, sim. 1
-    BuriedTarget(5.5, 1.0, 0.75, 10.0, 50.0, 90.0, 90.0, 0.8),  # report Table 1, sim. 5
-    BuriedTarget(3.0, 2.75, 0.4, 5.0, 25.0, 45.0, 30.0, 0.3),  # shallow and strong ...
-    BuriedTarget(3.8, 2.75, 0.7, 6.0, 30.0, 90.0, 0.0, 0.3),  # ... with a deeper neighbour
-    BuriedTarget(6.5, 3.25, 0.5, 4.0, 2.0, 30.0, 120.0, 0.05),  # clutter: m1 > m2
+    BuriedTarget(1.6, 0.75, 0.75, 10.0, 20.0, 0.0, 270.0, 0.4),  # report Table 1, sim. 1
+    BuriedTarget(5.5, 1.0, 0.75, 10.0, 50.0, 0.0, 270.0, 0.8),  # report Table 1, sim. 5
+    BuriedTarget(3.0, 2.75, 0.4, 5.0, 25.0, -45.0, 330.0, 0.3),  # shallow and strong ...
+    BuriedTarget(3.8, 2.75, 0.7, 6.0, 30.0, 0.0, 0.0, 0.3),  # ... with a deeper neighbour
+    BuriedTarget(6.5, 3.25, 0.5, 4.0, 2.0, -60.0, 240.0, 0.05),  # clutter: m1 > m2
 )
 
 

@@ -114,8 +114,8 @@ def test_merge_lobes_keeps_same_sign_neighbours_apart():
 
 def test_isolated_targets_are_fitted_with_uncertainties():
     targets = [
-        BuriedTarget(2.0, 1.0, 0.6, 8.0, 40.0, 90.0, 30.0, 0.5),
-        BuriedTarget(5.0, 1.5, 0.5, 5.0, 25.0, 45.0, 120.0, 0.3),
+        BuriedTarget(2.0, 1.0, 0.6, 8.0, 40.0, 0.0, 330.0, 0.5),
+        BuriedTarget(5.0, 1.5, 0.5, 5.0, 25.0, -45.0, 240.0, 0.3),
     ]
     sim = realistic_survey(
         sigma2=1e-5,
@@ -142,9 +142,9 @@ def test_close_pair_and_deep_neighbour_are_each_fitted():
     # response reaches into their window: the group's joint fit splits the pair,
     # and the backfitting removes each group's model from the other's data.
     targets = [
-        BuriedTarget(2.5, 1.0, 0.5, 6.0, 40.0, 90.0, 10.0, 0.4),
-        BuriedTarget(3.3, 1.0, 0.6, 5.0, 30.0, 60.0, 100.0, 0.3),
-        BuriedTarget(4.9, 1.5, 0.9, 8.0, 60.0, 30.0, 45.0, 0.8),
+        BuriedTarget(2.5, 1.0, 0.5, 6.0, 40.0, 0.0, 350.0, 0.4),
+        BuriedTarget(3.3, 1.0, 0.6, 5.0, 30.0, -30.0, 260.0, 0.3),
+        BuriedTarget(4.9, 1.5, 0.9, 8.0, 60.0, -60.0, 315.0, 0.8),
     ]
     sim = realistic_survey(
         sigma2=1e-5,
@@ -210,8 +210,8 @@ def _emi_fit(easting, northing, depth, m1):
         depth=depth,
         m1=m1,
         m2=2.0 * m1,
-        inclination=90.0,
-        azimuth=0.0,
+        axis_inclination=0.0,
+        axis_azimuth=90.0,
     )
     return DipoleFit(
         "emi",

@@ -226,7 +226,7 @@ def two_emi_targets():
     """Two EMI targets 0.9 m apart under a cart grid (coordinates relative to the site)."""
     rng = np.random.default_rng(1)
     e, n = np.meshgrid(np.arange(-1.5, 1.51, 0.25), np.arange(-1.5, 1.51, 0.1))
-    one = dict(m1=4.0, m2=30.0, inclination=60.0, azimuth=20.0)
+    one = dict(m1=4.0, m2=30.0, axis_inclination=-30.0, axis_azimuth=70.0)
     data = emi_response(e, n, 0.4, target_easting=-0.4, target_northing=0.1, depth=0.5, **one)
     data += emi_response(e, n, 0.4, target_easting=0.45, target_northing=0.35, depth=0.7, **one)
     return e.ravel(), n.ravel(), data.ravel() + rng.normal(0, 0.02 * data.max(), data.size)

@@ -18,8 +18,8 @@ from processing.simulation import BuriedTarget, realistic_survey
 
 CHECK = Path(__file__).resolve().parent / "qgis" / "check_geopackage.py"
 TARGETS = (
-    BuriedTarget(2.0, 0.75, 0.6, 10.0, 40.0, 90.0, 90.0, 0.5),
-    BuriedTarget(4.5, 1.75, 0.5, 8.0, 30.0, 45.0, 0.0, 0.4),
+    BuriedTarget(2.0, 0.75, 0.6, 10.0, 40.0, 0.0, 270.0, 0.5),
+    BuriedTarget(4.5, 1.75, 0.5, 8.0, 30.0, -45.0, 0.0, 0.4),
 )
 
 

@@ -335,6 +335,8 @@ class DipolesView(PanelView):
                 "m1",
                 "m2",
                 "amplitude",
+                "axis_inclination",  # degrees below the horizontal, positive down
+                "axis_azimuth",  # degrees clockwise from grid north
                 "amplitude_sd",
                 "coherence",
                 "reliable",

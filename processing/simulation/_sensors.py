@@ -42,8 +42,13 @@ class BuriedTarget:
         Depth of the dipole below the ground (m).
     m1, m2 : float
         EMI polarizabilities (mV·m⁶, the report's m = [m1, m1, m2]).
-    inclination, azimuth : float
-        Target axis: from vertical, and counter-clockwise from the pass direction (degrees).
+    axis_inclination : float
+        Inclination of the target axis below the horizontal (degrees, positive down).
+    axis_azimuth_from_pass : float
+        Azimuth of the target axis clockwise from the pass direction, seen from above
+        (degrees): the layout frame's own azimuth, so a target keeps its orientation
+        to the passes whatever the survey's ``azimuth``. :func:`target_table` turns it
+        into ``axis_azimuth`` clockwise from grid north.
     moment : float
         Magnetic moment magnitude (A·m²), along the target axis (remanent + induced).
     """
@@ -53,19 +58,19 @@ class BuriedTarget:
     depth: float
     m1: float
     m2: float
-    inclination: float
-    azimuth: float
+    axis_inclination: float
+    axis_azimuth_from_pass: float
     moment: float
 
 
 #: Targets of the example survey: the report's Table 1 simulations 1 and 5 at 0.75 m,
 #: a shallow strong object with a deeper neighbour 0.8 m away, and clutter (m1 > m2).
 DEFAULT_TARGETS = (
-    BuriedTarget(1.6, 0.75, 0.75, 10.0, 20.0, 90.0, 90.0, 0.4),
-    BuriedTarget(3.5, 1.0, 0.75, 10.0, 50.0, 90.0, 90.0, 0.8),
-    BuriedTarget(2.2, 2.25, 0.35, 4.0, 16.0, 45.0, 30.0, 0.2),
-    BuriedTarget(3.0, 2.25, 0.6, 6.0, 24.0, 90.0, 0.0, 0.3),
-    BuriedTarget(4.4, 0.0, 0.4, 3.0, 1.5, 30.0, 120.0, 0.05),
+    BuriedTarget(1.6, 0.75, 0.75, 10.0, 20.0, 0.0, 270.0, 0.4),
+    BuriedTarget(3.5, 1.0, 0.75, 10.0, 50.0, 0.0, 270.0, 0.8),
+    BuriedTarget(2.2, 2.25, 0.35, 4.0, 16.0, -45.0, 330.0, 0.2),
+    BuriedTarget(3.0, 2.25, 0.6, 6.0, 24.0, 0.0, 0.0, 0.3),
+    BuriedTarget(4.4, 0.0, 0.4, 3.0, 1.5, -60.0, 240.0, 0.05),
 )
 
 
@@ -84,24 +89,26 @@ def target_table(targets, *, azimuth, origin):
     -------
     pandas.DataFrame
         ``target_easting``, ``target_northing``, ``depth`` (m), ``m1``, ``m2``,
-        ``inclination``, ``azimuth`` (degrees counter-clockwise from east, as the
-        dipole models take it), ``moment`` (A·m²) and its east/north/up components.
+        ``axis_inclination`` (degrees below the horizontal, positive down),
+        ``axis_azimuth`` (degrees clockwise from grid north, [0, 360)), as the dipole
+        models take them, ``moment`` (A·m²) and its east/north/up components.
 
     Examples
     --------
-    >>> t = target_table([BuriedTarget(1.0, 0.0, 0.5, 10, 20, 90, 0, 1.0)],
+    A horizontal axis along passes that run east points east:
+
+    >>> t = target_table([BuriedTarget(1.0, 0.0, 0.5, 10, 20, 0, 0, 1.0)],
     ...                  azimuth=90.0, origin=(0.0, 0.0))
-    >>> t[["target_easting", "target_northing", "azimuth"]].round(6).values.tolist()
-    [[1.0, 0.0, 0.0]]
+    >>> t[["target_easting", "target_northing", "axis_azimuth"]].round(6).values.tolist()
+    [[1.0, 0.0, 90.0]]
     """
     rows = []
-    # passes at azimuth a (clockwise from north) point at a math angle of 90 - a from east
-    pass_angle = 90.0 - float(azimuth)
     for t in targets:
         e, n = _to_world(np.array([t.along]), np.array([t.across]), azimuth, origin)
-        az = (pass_angle + t.azimuth) % 360.0
-        th, ph = np.radians(t.inclination), np.radians(az)
-        axis = np.array([np.sin(th) * np.cos(ph), np.sin(th) * np.sin(ph), np.cos(th)])
+        # both clockwise seen from above: the pass direction's azimuth plus the axis's
+        az = (float(azimuth) + t.axis_azimuth_from_pass) % 360.0
+        inc, a = np.radians(t.axis_inclination), np.radians(az)
+        axis = np.array([np.cos(inc) * np.sin(a), np.cos(inc) * np.cos(a), -np.sin(inc)])
         rows.append(
             {
                 "target_easting": float(e[0]),
@@ -109,8 +116,8 @@ def target_table(targets, *, azimuth, origin):
                 "depth": t.depth,
                 "m1": t.m1,
                 "m2": t.m2,
-                "inclination": t.inclination,
-                "azimuth": az,
+                "axis_inclination": t.axis_inclination,
+                "axis_azimuth": az,
                 "moment": t.moment,
                 "moment_e": t.moment * axis[0],
                 "moment_n": t.moment * axis[1],
@@ -171,8 +178,8 @@ def sensor_channels(
             depth=t.depth,
             m1=t.m1,
             m2=t.m2,
-            inclination=t.inclination,
-            azimuth=t.azimuth,
+            axis_inclination=t.axis_inclination,
+            axis_azimuth=t.axis_azimuth,
         )
         mag += mag_anomaly(
             e,

@@ -27,7 +27,9 @@ __all__ = [
     "dipole_sensitivity",
 ]
 
-#: The report's Table 1: (m1, m2, inclination θ, azimuth φ in degrees, depth in m).
+#: The report's Table 1 as it prints it: (m1, m2, θ, φ_m, depth in m), θ the axis's angle
+#: from the upward vertical and φ_m its azimuth counter-clockwise from east (degrees).
+#: :func:`report_axis` turns (θ, φ_m) into our axis_inclination and axis_azimuth.
 TABLE_1 = (
     (10.0, 20.0, 90.0, 90.0, 0.75),
     (10.0, 50.0, 0.0, 0.0, 0.75),
@@ -77,6 +79,22 @@ def _perfect_grid():
     return np.meshgrid(east, north)
 
 
+def report_axis(theta, phi_m):
+    """(axis_inclination, axis_azimuth) in degrees of the report's (θ, φ_m) in degrees.
+
+    The one place where the study's Table 1 meets the dipole models:
+    axis_inclination = θ − 90° (below the horizontal, positive down) and
+    axis_azimuth = (90° − φ_m) mod 360° (clockwise from grid north), as in
+    ``docs/conventions.md`` ("The report's angles").
+
+    Examples
+    --------
+    >>> report_axis(90.0, 90.0), report_axis(0.0, 0.0)
+    ((0.0, 0.0), (-90.0, 90.0))
+    """
+    return float(theta) - 90.0, (90.0 - float(phi_m)) % 360.0
+
+
 def _angle_error(estimate, truth, period):
     """Signed smallest difference of two angles (degrees) modulo ``period``."""
     return (estimate - truth + period / 2) % period - period / 2
@@ -93,9 +111,11 @@ def run_sensitivity_task(task):
     """
     from scipy.interpolate import griddata
 
-    from ..dipoles import emi_response, fit_emi, fit_mag, mag_anomaly
+    from ..dipoles import emi_response, fit_emi, fit_mag, mag_anomaly_induced
 
-    m1, m2, theta, phi, depth = TABLE_1[task.simulation - 1]
+    m1, m2, theta, phi_m, depth = TABLE_1[task.simulation - 1]
+    inclination, azimuth = report_axis(theta, phi_m)
+    vertical = abs(inclination) == 90.0
     east, north = _perfect_grid()
     h = SENSITIVITY_HEIGHT
     if task.model == "emi":
@@ -108,21 +128,20 @@ def run_sensitivity_task(task):
             depth=depth,
             m1=m1,
             m2=m2,
-            inclination=theta,
-            azimuth=phi,
+            axis_inclination=inclination,
+            axis_azimuth=azimuth,
         )
     else:
-        th, ph = np.radians(theta), np.radians(phi)
-        m = SENSITIVITY_MAG["moment"]
-        moment = (m * np.sin(th) * np.cos(ph), m * np.sin(th) * np.sin(ph), m * np.cos(th))
-        data = mag_anomaly(
+        data = mag_anomaly_induced(
             east,
             north,
             h,
             target_easting=0.0,
             target_northing=0.0,
             depth=depth,
-            moment=moment,
+            axis_inclination=inclination,
+            axis_azimuth=azimuth,
+            amplitude=SENSITIVITY_MAG["moment"],
             field_inclination=SENSITIVITY_MAG["field_inclination"],
             field_declination=SENSITIVITY_MAG["field_declination"],
         )
@@ -143,11 +162,11 @@ def run_sensitivity_task(task):
             errors = {
                 "m1": p["m1"] - m1,
                 "m2": p["m2"] - m2,
-                # (θ, φ) and (180 − θ, φ + 180) are one axis: compare on the canonical range
-                "inclination": _angle_error(p["inclination"], theta, 180.0)
-                if theta not in (0.0, 180.0)
-                else min(p["inclination"], 180 - p["inclination"]),
-                "azimuth": _angle_error(p["azimuth"], phi, 180.0),
+                # (I, A) and (−I, A + 180) are one axis: compare on the canonical range
+                "axis_inclination": _angle_error(p["axis_inclination"], inclination, 180.0)
+                if not vertical
+                else 90.0 - abs(p["axis_inclination"]),
+                "axis_azimuth": _angle_error(p["axis_azimuth"], azimuth, 180.0),
                 "depth": p["depth"] - depth,
             }
         else:
@@ -162,8 +181,10 @@ def run_sensitivity_task(task):
             )
             p = fit.parameters
             errors = {
-                "inclination": _angle_error(p["inclination"], theta, 360.0),
-                "azimuth": _angle_error(p["azimuth"], phi, 360.0) if theta > 0 else 0.0,
+                "axis_inclination": _angle_error(p["axis_inclination"], inclination, 360.0),
+                "axis_azimuth": 0.0
+                if vertical
+                else _angle_error(p["axis_azimuth"], azimuth, 360.0),
                 "depth": p["depth"] - depth,
             }
         fits.append(fit)
@@ -246,7 +267,7 @@ def dipole_sensitivity(
     >>> s = dipole_sensitivity(realizations=2, variances=[1e-4], simulations={"emi": [1]},
     ...                        n_starts=2, progress=False)
     >>> sorted(s.table["parameter"])
-    ['azimuth', 'depth', 'inclination', 'm1', 'm2']
+    ['axis_azimuth', 'axis_inclination', 'depth', 'm1', 'm2']
     """
     _check_realizations(realizations)
     sims = simulations or {"emi": [1, 2, 3, 4, 5, 6], "mag": [1, 2, 3, 4]}

@@ -178,7 +178,8 @@ def fits_table(rows):
 
     Columns: ``kind``, ``channel``, ``group_id``, ``n_dipoles``, ``target_easting``,
     ``target_northing``, ``depth`` (m), the model parameters and their 1-σ
-    uncertainties (``<name>_sd``), ``misfit``, ``coherence``, ``n_points``,
+    uncertainties (``<name>_sd``) — the axis as ``axis_inclination`` and
+    ``axis_azimuth`` (degrees, ``docs/conventions.md``) —, ``misfit``, ``coherence``, ``n_points``,
     ``m2_m1`` (EMI) and ``converged``; any other key of ``meta`` (e.g.
     ``anomaly_id``, ``reliable``) becomes a column too.
     """
