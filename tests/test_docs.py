@@ -119,9 +119,12 @@ def test_page_exists_and_has_its_sections():
 
 
 def test_every_cited_definition_exists():
-    citations = CITATION.findall(_section(_page(), DIFFERS))
-    # the section is a list of places: a handful of citations at the very least
-    assert len(citations) >= 20, citations
+    # every citation on the page, not only in the to-do section: that section shrinks as
+    # its entries are fixed and deleted, while the other sections cite the code they describe
+    citations = CITATION.findall(_page())
+    assert len(CITATION.findall(_section(_page(), DIFFERS))) <= len(citations)
+    # a handful of citations at the very least: guards against a pattern that finds nothing
+    assert len(citations) >= 10, citations
     missing = []
     for file, name in citations:
         path = ROOT / file
