@@ -178,7 +178,8 @@ def fits_table(rows):
 
     Columns: ``kind``, ``channel``, ``group_id``, ``n_dipoles``, ``target_easting``,
     ``target_northing``, ``depth`` (m), the model parameters and their 1-σ
-    uncertainties (``<name>_sd``), ``misfit``, ``coherence``, ``n_points``,
+    uncertainties (``<name>_sd``) — the axis as ``axis_inclination`` and
+    ``axis_azimuth`` (degrees, ``docs/conventions.md``) —, ``misfit``, ``coherence``, ``n_points``,
     ``m2_m1`` (EMI) and ``converged``; any other key of ``meta`` (e.g.
     ``anomaly_id``, ``reliable``) becomes a column too.
     """
@@ -339,7 +340,7 @@ def _fit_group(
     ``sd`` (per datum, all data) weights the fit of :data:`WEIGHTED_KINDS`. Returns
     the physical, clearly-above-noise dipoles within the window.
     """
-    from ..dipoles._dipole_fit import fit_seeded
+    from ..dipoles import fit_seeded
 
     if index.size < 30:
         return []
@@ -466,7 +467,7 @@ def _refine_close(kind, east, north, height, clean, level, fits, *, radius, sd, 
     position grids with their linear parts solved jointly. Chains of more than
     :data:`CLOSE_MAX` fits are left as they are (the search grows as their square).
     """
-    from ..dipoles._dipole_fit import cancelling, refine_joint
+    from ..dipoles import cancelling, refine_joint
 
     if len(fits) < 2:
         return list(fits)
