@@ -195,3 +195,24 @@ def test_algorithms_stay_reachable_from_motion():
     """viterbi and forward_backward moved to processing.motion._hmm; the old path still works."""
     assert motion.viterbi is viterbi
     assert motion.forward_backward is forward_backward
+
+
+def test_public_driver_decodes_many_chains_as_each_alone():
+    """decode_chains on several chains at once equals viterbi/forward_backward on each."""
+    from processing.motion import TransitionGraph, decode_chains, table_emissions
+
+    _, _, log_start, log_trans, log_em = random_hmm(4, 5, 40, 0.3)
+    starts, stops = np.array([0, 7, 25]), np.array([7, 25, 40])
+    group = np.array([0, 1, 0, 1, 2])
+    path, chain_logp, chain_ll, post = decode_chains(
+        TransitionGraph(log_trans), log_start, table_emissions(log_em), starts, stops, 40,
+        group, 3, posterior=True,
+    )  # fmt: skip
+    for c, (a, b) in enumerate(zip(starts, stops, strict=True)):
+        ref_path, ref_lp = viterbi(log_start, log_trans, log_em[a:b])
+        ref_ll, ref_post = forward_backward(log_start, log_trans, log_em[a:b])
+        np.testing.assert_array_equal(path[a:b], ref_path)
+        assert chain_logp[c] == pytest.approx(ref_lp, rel=1e-12)
+        assert chain_ll[c] == pytest.approx(ref_ll, rel=1e-12)
+        grouped = np.stack([ref_post[:, group == g].sum(axis=1) for g in range(3)], axis=1)
+        np.testing.assert_allclose(post[a:b], grouped, atol=1e-12)

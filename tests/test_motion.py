@@ -269,7 +269,7 @@ def test_cart_model_matches_hmmlearn(sigma2):
 
 def test_tilt_aware_decoding_stops_mistaking_tilt_for_detours():
     """Report section 5: tilt bumps look like small detours; attitude resolves it."""
-    from processing.positioning import attitude_from_euler, mast_offset
+    from processing.positioning import attitude_from_euler, lever_arm_correction, mast_offset
     from processing.simulation import realistic_survey
 
     sim = realistic_survey(sigma2=1e-6, seed=3, antenna_height=1.2, attitude=True, azimuth=25.0)
@@ -278,9 +278,12 @@ def test_tilt_aware_decoding_stops_mistaking_tilt_for_detours():
     detour = np.char.startswith(truth["true_state"].to_numpy().astype(str), "detour")
     plain = CartMotionHMM().fit(data["easting"], data["northing"])
     imu = attitude_from_euler(data["roll"], data["pitch"], data["heading"])
-    aware = CartMotionHMM().fit(
-        data["easting"], data["northing"], attitude=imu, antenna_offset=mast_offset(1.2)
-    )
+    # the ground-point track (positioning's lever arm), as correct(method="imu") decodes it
+    ground_e, ground_n, _ = lever_arm_correction(
+        data["easting"].to_numpy(), data["northing"].to_numpy(), np.zeros(len(data)), imu,
+        mast_offset(1.2),
+    )  # fmt: skip
+    aware = CartMotionHMM().fit(ground_e, ground_n)
 
     def false_detours(model):
         return int(np.char.startswith(model.states_[forward].astype(str), "detour").sum())

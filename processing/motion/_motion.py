@@ -1,15 +1,15 @@
-"""Cart-motion hidden Markov model of the report (sections 2.2, 3.2): states, Viterbi, segments.
+"""Cart-motion hidden Markov model of the report (sections 2.2, 3.2): the estimator.
 
 The observable is the step between consecutive fixes. Each hidden state says
 which step the cart should make next: forward along the pass, a sub-state of a
 detour to the left or right, a sub-state of the half-circle turn to the next
-pass, or standing still. :class:`CartMotionHMM` builds that model from the
-survey geometry (pass azimuth, step and GPS noise estimated from the data when
-not given), decodes a survey and cuts it into segments. It runs on the general
-sparse algorithms of :mod:`processing.motion._hmm` (:func:`viterbi` and
-:func:`forward_backward` are re-exported here), with the emissions as isotropic
-Gaussians about each state's expected step, evaluated on the fly so that no
-T x S table is held in memory.
+pass, or standing still (the model: :mod:`processing.motion._cart_model`).
+:class:`CartMotionHMM` builds that model from the survey geometry (pass azimuth,
+step and GPS noise estimated from the data when not given), decodes a survey and
+cuts it into segments. It decodes through the public driver of the sparse HMM
+kernels, :func:`processing.motion.decode_chains`, with the emissions as isotropic
+Gaussians about each state's expected step, evaluated on the fly so that no T x S
+table is held in memory. Axes and angles: ``docs/conventions.md``.
 """
 
 from __future__ import annotations
@@ -21,27 +21,32 @@ import numpy as np
 import pandas as pd
 from scipy import ndimage
 
-from ..errors import SurveyError, TooFewFixesError, ValueRangeError
-from ._hmm import (
-    _NO_TABLE,
-    _decode_chains,
-    _emission_classes,
-    _Graph,
-    forward_backward,
-    viterbi,
+from .._validation import check_count, check_positive, check_probability
+from ..errors import SurveyError, TooFewFixesError
+from ._cart_model import (
+    ESTIMATE_SAMPLES,
+    MOTION_KINDS,
+    cart_model,
+    estimate_sigma,
+    motion_segments,
+    piece_starts,
+    track_chains,
+    track_coordinates,
 )
+from ._hmm import TransitionGraph, decode_chains, forward_backward, gaussian_emissions, viterbi
 
 __all__ = [
+    "MIN_MOVING",
     "MOTION_KINDS",
     "NO_FIX",
+    "SPEED_WINDOW",
+    "STEP_TOLERANCE",
     "CartMotionHMM",
     "estimate_sigma",
     "forward_backward",
     "viterbi",
 ]
 
-#: Motion kinds a fix can be labelled with (the simulator's truth labels use the same words).
-MOTION_KINDS = ("forward", "detour-left", "detour-right", "turn", "stopped")
 #: Label of rows without a position fix.
 NO_FIX = "no-fix"
 #: Largest ratio between the median moving step of the data and ``step`` that keeps ``step``.
@@ -50,231 +55,8 @@ STEP_TOLERANCE = 1.5
 SPEED_WINDOW = 9
 #: Share of the steps that must lie in moving stretches for the data to set ``step_``.
 MIN_MOVING = 0.2
-#: Floor on the noise estimate (m): quantised or frozen receivers give zero second differences.
-SIGMA_FLOOR = 5e-4
-#: Steps (and second differences) the noise, step and azimuth estimates look at, at most:
-#: beyond this a regular subsample, whose medians match the full record's to a fraction
-#: of a percent, saves the time on million-fix surveys.
-ESTIMATE_SAMPLES = 50_000
-#: Probability mass a chain's first step gives to the states other than forward and stopped.
-_START_OTHER = 0.1
 
-_FORWARD, _DETOUR_LEFT, _DETOUR_RIGHT, _TURN, _STOPPED = range(5)
-
-
-# --------------------------------------------------------------------------- cart model
-def _rotate(vector, angle):
-    """Turn (easting, northing) vectors anticlockwise (to the left) by ``angle`` (rad)."""
-    c, s = np.cos(angle), np.sin(angle)
-    return np.stack(
-        [c * vector[..., 0] - s * vector[..., 1], s * vector[..., 0] + c * vector[..., 1]], -1
-    )
-
-
-def _check_positive(name, value, *, allow_none=False, fix=None):
-    if value is None and allow_none:
-        return None
-    try:
-        number = float(value)
-    except (TypeError, ValueError):
-        number = float("nan")
-    if isinstance(value, bool) or not np.isfinite(number) or number <= 0:
-        raise SurveyError(
-            f"{name} must be a positive number, got {value!r}", fix=fix or f"pass e.g. {name}=0.05"
-        )
-    return number
-
-
-def _check_probability(name, value):
-    try:
-        number = float(value)
-    except (TypeError, ValueError):
-        number = float("nan")
-    if isinstance(value, bool) or not 0 < number < 1:
-        raise SurveyError(
-            f"{name} must be a probability strictly between 0 and 1, got {value!r}",
-            fix=f"pass e.g. {name}=0.9",
-        )
-    return number
-
-
-def _check_count(name, value, minimum, *, odd=False):
-    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < minimum:
-        raise SurveyError(
-            f"{name} must be a whole number >= {minimum}, got {value!r}",
-            fix=f"pass e.g. {name}={minimum + 2 if odd else minimum}",
-        )
-    if odd and value % 2 == 0:
-        raise SurveyError(
-            f"{name} must be odd (as many sub-states away from the line as back, "
-            f"one parallel), got {value}",
-            fix=f"use {value - 1} or {value + 1}",
-        )
-    return int(value)
-
-
-def _coordinates(easting, northing):
-    e = np.asarray(easting, dtype=float)
-    n = np.asarray(northing, dtype=float)
-    if e.ndim != 1 or e.shape != n.shape:
-        raise SurveyError(
-            f"easting and northing must be 1-D and of equal length, got shapes "
-            f"{e.shape} and {n.shape}",
-            fix="pass one value per fix",
-        )
-    for name, values in (("easting", e), ("northing", n)):
-        bad = np.flatnonzero(np.isinf(values))
-        if bad.size:
-            raise ValueRangeError(
-                f"{name} is infinite at row {bad[0]}",
-                column=name,
-                fix="use NaN for rows without a fix",
-            )
-    return e, n
-
-
-def _pieces(lengths, n):
-    """Start index of every piece of ``lengths`` (as hmmlearn's ``lengths``)."""
-    if lengths is None:
-        return np.zeros(1, dtype=np.int64)
-    lengths = np.asarray(lengths)
-    if (
-        lengths.ndim != 1
-        or not np.issubdtype(lengths.dtype, np.integer)
-        or (lengths < 0).any()
-        or lengths.sum() != n
-    ):
-        raise SurveyError(
-            f"lengths must be whole numbers >= 0 that add up to the {n} fixes, got {lengths!r}",
-            fix="pass the number of fixes of each survey line, in order",
-        )
-    return np.concatenate([[0], np.cumsum(lengths)[:-1]]).astype(np.int64)
-
-
-def _chains(valid, piece_starts):
-    """[start, stop) of every run of consecutive fixes inside one piece of ``lengths``."""
-    n = valid.size
-    new = np.zeros(n, dtype=bool)
-    new[piece_starts[piece_starts < n]] = True
-    prev_valid = np.concatenate([[False], valid[:-1]])
-    begins = valid & (new | ~prev_valid)
-    ends_next = np.concatenate([begins[1:], [False]]) | ~np.concatenate([valid[1:], [False]])
-    starts = np.flatnonzero(begins)
-    stops = np.flatnonzero(valid & ends_next) + 1
-    return starts.astype(np.int64), stops.astype(np.int64)
-
-
-def estimate_sigma(easting, northing, starts, stops):
-    """Robust GPS noise (m per axis) from the second differences of the fixes.
-
-    On a straight pass at constant speed the true positions are linear in the
-    fix number, so the second difference ``p[i+1] - 2 p[i] + p[i-1]`` is the
-    noise alone, with variance (1 + 4 + 1) σ² = 6 σ² per axis for white noise.
-    Its squared length over both axes is then 6 σ² χ²(2), whose median is
-    6 σ² · 2 ln 2; so ``σ = median(|Δ²p|) / sqrt(12 ln 2)``. The median ignores
-    the minority of second differences taken on turns and detours, and the
-    length makes the estimate independent of the survey's orientation.
-
-    Parameters
-    ----------
-    easting, northing : numpy.ndarray
-        Fixes (m); NaN where there is none.
-    starts, stops : numpy.ndarray of int
-        Chains of consecutive fixes (second differences never span two).
-
-    Returns
-    -------
-    float
-        σ (m), at least :data:`SIGMA_FLOOR`.
-
-    Examples
-    --------
-    >>> rng = np.random.default_rng(0)
-    >>> e = 0.05 * np.arange(20000) + rng.normal(0, 0.01, 20000)
-    >>> n = rng.normal(0, 0.01, 20000)
-    >>> round(estimate_sigma(e, n, np.array([0]), np.array([20000])), 3)
-    0.01
-    """
-    inner = np.zeros(easting.size, dtype=bool)
-    for a, b in zip(starts, stops, strict=True):
-        inner[a + 1 : b - 1] = True
-    i = np.flatnonzero(inner)
-    if i.size == 0:
-        return SIGMA_FLOOR
-    # a median of ESTIMATE_SAMPLES second differences is as good as one of millions
-    i = i[:: max(1, i.size // ESTIMATE_SAMPLES)]
-    dde = easting[i + 1] - 2 * easting[i] + easting[i - 1]
-    ddn = northing[i + 1] - 2 * northing[i] + northing[i - 1]
-    sigma = float(np.median(np.hypot(dde, ddn))) / math.sqrt(12 * math.log(2))
-    return max(sigma, SIGMA_FLOOR)
-
-
-def _cart_model(
-    step,
-    pass_spacing,
-    n_detour,
-    detour_angle,
-    n_turn,
-    azimuth,
-    p_stay,
-    p_parallel,
-    p_sub,
-    p_stopped,
-):
-    """States, expected steps (m) and log-transitions of the cart model, both directions."""
-    heading = np.array([math.sin(azimuth), math.cos(azimuth)])  # (east, north) of +azimuth
-    n_away = (n_detour - 1) // 2
-    chord = pass_spacing * math.sin(math.pi / (2 * n_turn))  # chord of the turn's half circle
-    kind, direction, mean = [], [], []
-    first = {}  # (direction, kind-or-turn-side) -> index of the first sub-state
-
-    def add(k, d, vectors, key):
-        first[(d, key)] = len(kind)
-        for v in vectors:
-            kind.append(k)
-            direction.append(d)
-            mean.append(v)
-
-    for d in (1, -1):
-        h = d * heading
-        add(_FORWARD, d, [step * h], "forward")
-        for k, side in ((_DETOUR_LEFT, 1), (_DETOUR_RIGHT, -1)):
-            out = step * _rotate(h, side * detour_angle)
-            back = step * _rotate(h, -side * detour_angle)
-            add(k, d, [out] * n_away + [step * h] + [back] * n_away, k)
-        for side in (1, -1):  # a left (anticlockwise) and a right turn onto the next pass
-            angles = side * math.pi * (np.arange(n_turn) + 0.5) / n_turn
-            add(_TURN, d, [chord * _rotate(h, a) for a in angles], ("turn", side))
-        add(_STOPPED, d, [np.zeros(2)], "stopped")
-    n_states = len(kind)
-    trans = np.zeros((n_states, n_states))
-    p_leave = (1 - p_stay) / 5  # to either detour, either turn, or a stop
-    for d in (1, -1):
-        fwd = first[(d, "forward")]
-        trans[fwd, fwd] = p_stay
-        for key in (_DETOUR_LEFT, _DETOUR_RIGHT, ("turn", 1), ("turn", -1), "stopped"):
-            trans[fwd, first[(d, key)]] = p_leave
-        for key, size, end in (
-            (_DETOUR_LEFT, n_detour, fwd),
-            (_DETOUR_RIGHT, n_detour, fwd),
-            (("turn", 1), n_turn, first[(-d, "forward")]),
-            (("turn", -1), n_turn, first[(-d, "forward")]),
-        ):
-            s0 = first[(d, key)]
-            for i in range(size):
-                stay = p_parallel if key in (_DETOUR_LEFT, _DETOUR_RIGHT) and i == n_away else p_sub
-                trans[s0 + i, s0 + i] = stay
-                trans[s0 + i, s0 + i + 1 if i < size - 1 else end] = 1 - stay
-        stop = first[(d, "stopped")]
-        trans[stop, stop] = p_stopped
-        trans[stop, fwd] = 1 - p_stopped
-    kind = np.array(kind, dtype=np.int64)
-    start = np.where(np.isin(kind, (_FORWARD, _STOPPED)), 1.0, 0.0)
-    start = (1 - _START_OTHER) * start / start.sum() + _START_OTHER * (1 - start) / (
-        1 - start
-    ).sum()
-    with np.errstate(divide="ignore"):  # log(0) = -inf marks the impossible moves
-        return kind, np.array(direction), np.array(mean), np.log(start), np.log(trans)
+_FORWARD = MOTION_KINDS.index("forward")
 
 
 class CartMotionHMM:
@@ -495,19 +277,26 @@ class CartMotionHMM:
 
     def _checked_params(self):
         p = {
-            "step": _check_positive("step", self.step, allow_none=True),
-            "pass_spacing": _check_positive("pass_spacing", self.pass_spacing, fix="e.g. 0.5 (m)"),
-            "detour_states": _check_count("detour_states", self.detour_states, 3, odd=True),
-            "detour_offset": _check_positive("detour_offset", self.detour_offset, allow_none=True),
+            "step": check_positive("step", self.step, allow_none=True),
+            "pass_spacing": check_positive("pass_spacing", self.pass_spacing, fix="e.g. 0.5 (m)"),
+            "detour_states": check_count(
+                "detour_states",
+                self.detour_states,
+                3,
+                parity="odd",
+                why=" (as many sub-states away from the line as back, one parallel)",
+                fix="pass e.g. detour_states=5",
+            ),
+            "detour_offset": check_positive("detour_offset", self.detour_offset, allow_none=True),
             "turn_states": None
             if self.turn_states is None
-            else _check_count("turn_states", self.turn_states, 2),
-            "sigma": _check_positive("sigma", self.sigma, allow_none=True),
-            "stop_speed": _check_positive("stop_speed", self.stop_speed, allow_none=True),
-            "step_spread": _check_positive("step_spread", self.step_spread, fix="e.g. 0.1"),
+            else check_count("turn_states", self.turn_states, 2),
+            "sigma": check_positive("sigma", self.sigma, allow_none=True),
+            "stop_speed": check_positive("stop_speed", self.stop_speed, allow_none=True),
+            "step_spread": check_positive("step_spread", self.step_spread, fix="e.g. 0.1"),
         }
         for name in ("p_stay", "p_parallel", "p_substay", "p_stopped"):
-            p[name] = _check_probability(name, getattr(self, name))
+            p[name] = check_probability(name, getattr(self, name))
         if self.azimuth is None:
             p["azimuth"] = None
         else:
@@ -522,51 +311,35 @@ class CartMotionHMM:
                 )
         return p
 
-    def fit(self, easting, northing, lengths=None, *, attitude=None, antenna_offset=None):
+    def fit(self, easting, northing, lengths=None):
         """Decode the motion of every fix.
 
         Parameters
         ----------
         easting, northing : array_like, shape (n,)
             Fixes in a projected CRS (m); NaN in either marks a row without a
-            fix, which splits the record into independent chains.
+            fix, which splits the record into independent chains. For tilt-aware
+            decoding pass the ground-point track rather than the antenna's
+            (:func:`processing.positioning.lever_arm_correction` with the cart's
+            attitude, as ``correct(method="imu")`` does): the perturbations that the
+            tilt explains are then taken out first and cannot be decoded as detours,
+            the ambiguity the report's section 5 names as its major source of error.
         lengths : array_like of int, optional
             Numbers of consecutive rows that form independent sequences (for
             example survey lines or files), adding up to n; as in hmmlearn.
-        attitude : scipy.spatial.transform.Rotation, optional
-            The cart's attitude at each fix, measured (IMU) or estimated from the
-            track (:mod:`processing.positioning`).
-            With ``antenna_offset``, the motion is decoded from the ground-point
-            track (antenna − R·offset): the perturbations that the tilt explains are
-            taken out first and cannot be decoded as detours, the ambiguity the
-            report's section 5 names as its major source of error.
-        antenna_offset : array_like, shape (3,), optional
-            The antenna's offset from the ground point in the cart frame (FRD, m),
-            e.g. :func:`processing.positioning.mast_offset`.
 
         Returns
         -------
         CartMotionHMM
             ``self``, fitted. ``ground_easting_`` and ``ground_northing_`` hold the
-            track the motion was decoded from.
+            track the motion was decoded from (the fixes, as float arrays).
         """
         p = self._checked_params()
-        east, north = _coordinates(easting, northing)
-        if (attitude is None) != (antenna_offset is None):
-            raise SurveyError(
-                "attitude and antenna_offset go together",
-                fix="pass both (tilt-aware decoding) or neither",
-            )
-        if attitude is not None:
-            from ..positioning._orientation import lever_arm_correction
-
-            east, north, _ = lever_arm_correction(
-                east, north, np.zeros(east.size), attitude, antenna_offset
-            )
+        east, north = track_coordinates(easting, northing)
         self.ground_easting_, self.ground_northing_ = east, north
         n = east.size
         valid = np.isfinite(east) & np.isfinite(north)
-        starts, stops = _chains(valid, _pieces(lengths, n))
+        starts, stops = track_chains(valid, piece_starts(lengths, n))
         long = stops - starts >= 2
         if not long.any():
             raise TooFewFixesError(
@@ -644,7 +417,7 @@ class CartMotionHMM:
                 )
             angle = math.asin(ratio)
         n_turn = p["turn_states"] or max(2, round(math.pi * p["pass_spacing"] / 2 / self.step_))
-        kind, direction, mean, log_start, log_trans = _cart_model(
+        kind, direction, mean, log_start, log_trans = cart_model(
             self.step_,
             p["pass_spacing"],
             n_detour,
@@ -664,21 +437,20 @@ class CartMotionHMM:
         self.detour_angle_ = math.degrees(angle)
         self._kind = kind
         self._log_start = log_start
-        self._graph = _Graph(log_trans)
+        self._graph = TransitionGraph(log_trans)
         # Isotropic Gaussian: the difference of two fixes (2 sigma^2 per axis) plus the
         # model term, proportional to the expected step's length.
         var = 2 * self.sigma_**2 + (p["step_spread"] * np.hypot(mean[:, 0], mean[:, 1])) ** 2
         self._gauss = (np.ascontiguousarray(mean), 0.5 / var, -np.log(2 * np.pi * var))
-        # States that share an expected step share their Gaussian: evaluate each once.
-        self._classes = _emission_classes(*self._gauss)
 
     def _decode(self, observed, step_starts, step_stops, starts, stops, valid):
         n = valid.size
         self.__dict__.pop("posterior_", None)
         self.__dict__.pop("log_likelihood_", None)
         self.__dict__.pop("_pending", None)
-        model = (_NO_TABLE.reshape(0, self.n_states_), observed, *self._classes)
-        path, chain_logp, _, _ = _decode_chains(
+        # States that share an expected step share their Gaussian: evaluate each once.
+        model = gaussian_emissions(observed, *self._gauss)
+        path, chain_logp, _, _ = decode_chains(
             self._graph, self._log_start, model, step_starts, step_stops, n,
             self._kind, len(MOTION_KINDS), posterior=False,
         )  # fmt: skip
@@ -698,7 +470,7 @@ class CartMotionHMM:
         self.state_index_ = state
         self.states_ = labels[kind]
         self.direction_ = np.where(valid, direction, 0)
-        self.segments_ = _segments(kind, self.direction_, starts, stops, labels)
+        self.segments_ = motion_segments(kind, self.direction_, starts, stops, labels)
         if not self.posterior:
             self.posterior_ = None
             self.log_likelihood_ = None
@@ -708,7 +480,7 @@ class CartMotionHMM:
 
     def _forward_backward(self):
         model, step_starts, step_stops, n, has_step, last = self.__dict__.pop("_pending")
-        _, _, chain_ll, post = _decode_chains(
+        _, _, chain_ll, post = decode_chains(
             self._graph, self._log_start, model, step_starts, step_stops, n,
             self._kind, len(MOTION_KINDS), posterior=True,
         )  # fmt: skip
@@ -716,16 +488,3 @@ class CartMotionHMM:
         post[last] = post[last - 1]
         post[~(has_step | np.isin(np.arange(n), last))] = np.nan
         self.posterior_ = pd.DataFrame(post, columns=list(MOTION_KINDS))
-
-
-def _segments(kind, direction, starts, stops, labels):
-    """Runs of equal (kind, direction), also cut where a chain starts or ends."""
-    n = kind.size
-    cut = np.zeros(n + 1, dtype=bool)
-    cut[0] = cut[n] = True
-    cut[1:n] |= (kind[1:] != kind[:-1]) | (direction[1:] != direction[:-1])
-    cut[starts] = True
-    cut[stops] = True
-    edges = np.flatnonzero(cut)
-    a, b = edges[:-1], edges[1:]
-    return pd.DataFrame({"start": a, "stop": b, "kind": labels[kind[a]], "direction": direction[a]})

@@ -297,16 +297,23 @@ def _tilt_source(method, survey, antenna_height):
 
 
 def _fit_motion(survey, motion, easting=None, northing=None, attitude=None, offset=None):
-    from ..motion._motion import CartMotionHMM
+    from ..motion import CartMotionHMM
+    from ._orientation import lever_arm_correction
 
+    easting = survey.easting if easting is None else easting
+    northing = survey.northing if northing is None else northing
+    if attitude is not None:
+        # decode the ground-point track: the tilt cannot then pass for a detour
+        easting, northing, _ = lever_arm_correction(
+            np.asarray(easting, dtype=float),
+            np.asarray(northing, dtype=float),
+            np.zeros(len(easting)),
+            attitude,
+            offset,
+        )
     # the correction reads only the states: leave the posteriors uncomputed
     model = CartMotionHMM(**{"posterior": False, **(motion or {})})
-    return model.fit(
-        survey.easting if easting is None else easting,
-        survey.northing if northing is None else northing,
-        attitude=attitude,
-        antenna_offset=offset,
-    )
+    return model.fit(easting, northing)
 
 
 def _segment_ids(model, n):
