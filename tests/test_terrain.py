@@ -12,7 +12,7 @@ from processing.simulation import (
     cart_attitude,
     terrain_upward,
 )
-from processing.simulation import _simulate as simulate
+from processing.simulation import _terrain as terrain
 
 FLAT = Terrain(grade_along=0.0, grade_across=0.0, undulation=0.0, bumps=())
 
@@ -82,10 +82,10 @@ def test_bad_cart_and_mast_parameters():
         antenna_offset([0.0], [0.0], [0.0], antenna_height=-1.0)
 
 
-def test_names_stay_reachable_from_simulate():
-    """The terrain model lives in processing.simulation._terrain; _simulate still imports it."""
-    assert simulate.Terrain is Terrain
-    assert simulate.cart_attitude is cart_attitude
-    assert simulate.antenna_offset is antenna_offset
-    assert simulate.terrain_upward is terrain_upward
-    assert simulate.Bump is Bump
+def test_terrain_names_are_the_package_exports():
+    """The terrain model lives in processing.simulation._terrain, reached through the package."""
+    assert terrain.Terrain is Terrain
+    assert terrain.cart_attitude is cart_attitude
+    assert terrain.antenna_offset is antenna_offset
+    assert terrain.terrain_upward is terrain_upward
+    assert terrain.Bump is Bump

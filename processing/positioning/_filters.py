@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from .._validation import check_count
 from ..errors import SurveyError
 
 __all__ = ["WINDOWS", "lowpass", "linear_predictive", "curvature", "window_taps"]
@@ -19,16 +20,15 @@ WINDOWS = ("rectangular", "triangular", "hamming")
 
 
 def _check_order(order, *, even):
-    if isinstance(order, bool) or not isinstance(order, (int, np.integer)) or order < 0:
-        raise SurveyError(
-            f"filter order must be a whole number >= 0, got {order!r}", fix="pass e.g. --order 6"
-        )
-    if even and order % 2:
-        raise SurveyError(
-            f"the low-pass filter order must be even (k+1 taps, centred), got {order}",
-            fix=f"use {order - 1} or {order + 1}",
-        )
-    return int(order)
+    """The filter order k as an int: a whole number >= 0, even for the centred low-pass."""
+    return check_count(
+        "filter order",
+        order,
+        0,
+        parity="even" if even else None,
+        why=" (k+1 taps, centred)",
+        fix="pass e.g. --order 6",
+    )
 
 
 def window_taps(order, window="rectangular"):

@@ -50,7 +50,8 @@ import numpy as np
 from scipy import ndimage
 from scipy.spatial.transform import Rotation, RotationSpline, Slerp
 
-from ..errors import SurveyError, TooFewFixesError, ValueRangeError
+from .._validation import check_float_array, check_rotations
+from ..errors import SurveyError, ValueRangeError
 from ._filters import WINDOWS, window_taps
 
 __all__ = [
@@ -74,46 +75,6 @@ OUTSIDE = ("raise", "mask")
 
 #: NED → ENU: (n, e, d) → (e, n, −d); a proper rotation (180° about (1, 1, 0)/√2).
 _NED_TO_ENU = Rotation.from_matrix([[0.0, 1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, -1.0]])
-
-
-# --------------------------------------------------------------------------- checks
-
-
-def _as_float_array(name, values, *, ndim=1, finite=True):
-    try:
-        arr = np.asarray(values, dtype=float)
-    except (TypeError, ValueError):
-        raise SurveyError(
-            f"{name} must be numbers", fix=f"pass {name} as a numeric array"
-        ) from None
-    if ndim is not None and arr.ndim != ndim:
-        raise SurveyError(
-            f"{name} must be a {ndim}-D array, got shape {arr.shape}",
-            fix=f"pass one value of {name} per fix",
-        )
-    if finite and not np.isfinite(arr).all():
-        bad = int(np.flatnonzero(~np.isfinite(arr.reshape(-1)))[0])
-        raise ValueRangeError(
-            f"{name} holds a non-finite value (NaN or infinity) at index {bad}",
-            fix="drop the rows without a valid value first",
-        )
-    return arr
-
-
-def _check_rotations(name, rotations, *, min_len=1):
-    if not isinstance(rotations, Rotation):
-        raise SurveyError(
-            f"{name} must be a scipy.spatial.transform.Rotation, got {type(rotations).__name__}",
-            fix="build it with attitude_from_euler(roll, pitch, heading)",
-        )
-    if rotations.single:
-        rotations = Rotation.from_quat(rotations.as_quat()[None, :])
-    if len(rotations) < min_len:
-        raise TooFewFixesError(
-            f"{name} holds {len(rotations)} rotation(s); at least {min_len} are needed",
-            fix="pass a longer attitude record",
-        )
-    return rotations
 
 
 # --------------------------------------------------------------------------- Euler angles
@@ -146,7 +107,7 @@ def attitude_from_euler(roll, pitch, heading):
     array([1., 0., 0.])
     """
     arrays = [
-        _as_float_array(name, a, ndim=None)
+        check_float_array(name, a, ndim=None)
         for name, a in (("heading", heading), ("pitch", pitch), ("roll", roll))
     ]
     scalar = all(a.ndim == 0 for a in arrays)
@@ -184,7 +145,7 @@ def euler_from_attitude(attitude):
     >>> print(f"{roll:.6f} {pitch:.6f} {heading:.6f}")
     2.000000 -3.000000 350.000000
     """
-    _check_rotations("attitude", attitude)  # validates; the single/stack shape is kept
+    check_rotations("attitude", attitude)  # validates; the single/stack shape is kept
     to_ned = _NED_TO_ENU.inv() * attitude
     with warnings.catch_warnings():
         # At pitch ±90° scipy warns and sets the third angle (roll) to zero: documented.
@@ -248,8 +209,8 @@ def interpolate_attitude(times, attitude, new_times, method="slerp", outside="ra
         )
     if outside not in OUTSIDE:
         raise SurveyError(f"unknown outside={outside!r}", fix=f"choose one of {', '.join(OUTSIDE)}")
-    t = _as_float_array("times", times)
-    attitude = _check_rotations("attitude", attitude, min_len=2)
+    t = check_float_array("times", times)
+    attitude = check_rotations("attitude", attitude, min_len=2)
     if t.size != len(attitude):
         raise SurveyError(
             f"times has {t.size} values but attitude has {len(attitude)} rotations",
@@ -267,7 +228,7 @@ def interpolate_attitude(times, attitude, new_times, method="slerp", outside="ra
         )
     if not np.array_equal(order, np.arange(t.size)):
         attitude = attitude[order]
-    new = np.atleast_1d(_as_float_array("new_times", new_times, ndim=None, finite=False))
+    new = np.atleast_1d(check_float_array("new_times", new_times, ndim=None, finite=False))
     new = new.reshape(-1)
     t0, t1 = t_sorted[0], t_sorted[-1]
     finite = np.isfinite(new)
@@ -351,7 +312,7 @@ def smooth_attitude(attitude, order=6, window="rectangular"):
             f"the attitude filter order must be even (k+1 taps, centred), got {order}",
             fix=f"use {order - 1} or {order + 1}",
         )
-    attitude = _check_rotations("attitude", attitude)
+    attitude = check_rotations("attitude", attitude)
     n = len(attitude)
     half = min(order // 2, (n - 1) // 2)
     if half == 0:
@@ -394,7 +355,7 @@ def rotation_path_length(attitude):
     >>> print(f"{rotation_path_length(attitude_from_euler(0.0, 0.0, [0.0, 30.0, 10.0])):.6f}")
     50.000000
     """
-    attitude = _check_rotations("attitude", attitude)
+    attitude = check_rotations("attitude", attitude)
     if len(attitude) < 2:
         return 0.0
     return float(np.degrees((attitude[:-1].inv() * attitude[1:]).magnitude().sum()))
@@ -416,7 +377,7 @@ def _parse_offset(offset):
                 fix="write it like --antenna-offset 0.3,0,0.1 (metres)",
             )
         offset = values
-    arr = _as_float_array("antenna offset (fwd, left, up)", offset)
+    arr = check_float_array("antenna offset (fwd, left, up)", offset)
     if arr.size != 3:
         raise SurveyError(
             f"antenna offset must be three numbers (fwd, left, up), got {arr.size}",
@@ -468,7 +429,7 @@ def mast_offset(height, offset_fwd_left_up=None):
 
 
 def _matrices(attitude, n):
-    attitude = _check_rotations("attitude", attitude)
+    attitude = check_rotations("attitude", attitude)
     if len(attitude) not in (1, n):
         raise SurveyError(
             f"attitude holds {len(attitude)} rotations for {n} fixes",
@@ -478,9 +439,9 @@ def _matrices(attitude, n):
 
 
 def _positions(name, easting, northing, upward):
-    e = np.atleast_1d(_as_float_array(f"{name}easting", easting, ndim=None, finite=False))
-    nn = np.atleast_1d(_as_float_array(f"{name}northing", northing, ndim=None, finite=False))
-    u = np.atleast_1d(_as_float_array(f"{name}upward", upward, ndim=None, finite=False))
+    e = np.atleast_1d(check_float_array(f"{name}easting", easting, ndim=None, finite=False))
+    nn = np.atleast_1d(check_float_array(f"{name}northing", northing, ndim=None, finite=False))
+    u = np.atleast_1d(check_float_array(f"{name}upward", upward, ndim=None, finite=False))
     if not (e.ndim == nn.ndim == u.ndim == 1 and e.shape == nn.shape == u.shape):
         raise SurveyError(
             f"{name}easting, {name}northing and {name}upward must be 1-D and of one length, "
@@ -491,7 +452,7 @@ def _positions(name, easting, northing, upward):
 
 
 def _offsets(offsets, n):
-    arr = _as_float_array("offset", offsets, ndim=None)
+    arr = check_float_array("offset", offsets, ndim=None)
     if arr.shape == (3,):
         return arr[None, :]
     if arr.ndim == 2 and arr.shape[1] == 3 and arr.shape[0] in (1, n):
@@ -578,7 +539,7 @@ def sensor_positions(ground_easting, ground_northing, ground_upward, attitude, s
     """
     p = _positions("ground_", ground_easting, ground_northing, ground_upward)
     mats = _matrices(attitude, len(p))
-    offsets = _as_float_array("sensor_offsets", sensor_offsets, ndim=None)
+    offsets = check_float_array("sensor_offsets", sensor_offsets, ndim=None)
     single = offsets.shape == (3,)
     offsets = np.atleast_2d(offsets)
     if offsets.ndim != 2 or offsets.shape[1] != 3:

@@ -14,8 +14,9 @@ from __future__ import annotations
 import numpy as np
 from scipy.spatial.transform import Rotation
 
+from .._validation import check_float_array
 from ..errors import SurveyError, TooFewFixesError, ValueRangeError
-from ._orientation import _as_float_array, attitude_from_euler
+from ._orientation import attitude_from_euler
 
 __all__ = [
     "attitude_from_track",
@@ -29,9 +30,9 @@ __all__ = [
 
 
 def _track(easting, northing, upward, *, min_len=2):
-    e = _as_float_array("easting", easting)
-    n = _as_float_array("northing", northing)
-    u = _as_float_array("upward", upward)
+    e = check_float_array("easting", easting)
+    n = check_float_array("northing", northing)
+    u = check_float_array("upward", upward)
     if not e.shape == n.shape == u.shape:
         raise SurveyError(
             f"easting, northing and upward differ in length ({e.size}, {n.size}, {u.size})",
@@ -210,7 +211,7 @@ def minimal_twist_frames(easting, northing, upward, initial_up=(0.0, 0.0, 1.0)):
     [0. 0. 0.] [45. 45. 45.] [0. 0. 0.]
     """
     tangents = tangent_frames(easting, northing, upward)
-    up0 = _as_float_array("initial_up", initial_up)
+    up0 = check_float_array("initial_up", initial_up)
     if up0.shape != (3,) or not np.linalg.norm(up0) > 0:
         raise SurveyError(
             f"initial_up must be a non-zero 3-vector (east, north, up), got {initial_up!r}",

@@ -1,5 +1,16 @@
 """The simulator: idealized and realistic surveys, terrain and cart physics, simulated sensors."""
 
+from ._gps_errors import gps_errors
+from ._paths import (
+    DETOURS,
+    IDEALIZED_PATHS,
+    MOTION_KINDS,
+    SINE_AMPLITUDE,
+    Detour,
+    idealized_curvature,
+    idealized_path,
+    realistic_ground_path,
+)
 from ._sensors import (
     DEFAULT_FIELD,
     DEFAULT_TARGETS,
@@ -9,26 +20,19 @@ from ._sensors import (
     target_table,
 )
 from ._simulate import (
-    DEFAULT_BUMPS,
     DEFAULT_CRS,
-    DETOURS,
-    IDEALIZED_PATHS,
-    MOTION_KINDS,
     SIMULATIONS,
-    SINE_AMPLITUDE,
-    Bump,
-    Detour,
     SimulatedSurvey,
+    idealized_survey,
+    realistic_survey,
+    simulate,
+)
+from ._terrain import (
+    DEFAULT_BUMPS,
+    Bump,
     Terrain,
     antenna_offset,
     cart_attitude,
-    gps_errors,
-    idealized_curvature,
-    idealized_path,
-    idealized_survey,
-    realistic_ground_path,
-    realistic_survey,
-    simulate,
     terrain_upward,
 )
 

@@ -14,8 +14,8 @@ from dataclasses import dataclass
 import numpy as np
 import pandas as pd
 
-from ..dipoles._dipole import emi_response, mag_anomaly
-from ._terrain import _to_world
+from ..dipoles import emi_response, mag_anomaly
+from ._terrain import to_world
 
 __all__ = [
     "BuriedTarget",
@@ -98,7 +98,7 @@ def target_table(targets, *, azimuth, origin):
     # passes at azimuth a (clockwise from north) point at a math angle of 90 - a from east
     pass_angle = 90.0 - float(azimuth)
     for t in targets:
-        e, n = _to_world(np.array([t.along]), np.array([t.across]), azimuth, origin)
+        e, n = to_world(np.array([t.along]), np.array([t.across]), azimuth, origin)
         az = (pass_angle + t.azimuth) % 360.0
         th, ph = np.radians(t.inclination), np.radians(az)
         axis = np.array([np.sin(th) * np.cos(ph), np.sin(th) * np.sin(ph), np.cos(th)])
@@ -226,7 +226,7 @@ def imu_log(
     >>> len(log), log["heading"].round(6).unique().tolist()
     (11, [90.0])
     """
-    from ..positioning._orientation import (
+    from ..positioning import (
         attitude_from_euler,
         euler_from_attitude,
         interpolate_attitude,

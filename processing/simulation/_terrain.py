@@ -27,7 +27,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from ..errors import SurveyError
+from .._validation import check_number
 
 __all__ = [
     "DEFAULT_BUMPS",
@@ -37,29 +37,6 @@ __all__ = [
     "cart_attitude",
     "terrain_upward",
 ]
-
-
-def _check_number(name, value, *, low=None, high=None, low_open=False, fix=None):
-    """Return ``value`` as a float, or raise SurveyError naming the rule broken."""
-    try:
-        number = float(value)
-    except (TypeError, ValueError):
-        raise SurveyError(
-            f"{name} must be a number, got {value!r}", fix=fix or f"pass a number for {name}"
-        ) from None
-    bad = not np.isfinite(number)
-    if low is not None:
-        bad |= number <= low if low_open else number < low
-    if high is not None:
-        bad |= number > high
-    if bad:
-        rule = [] if low is None else [f"{'>' if low_open else '>='} {low}"]
-        rule += [] if high is None else [f"<= {high}"]
-        raise SurveyError(
-            f"{name} must be finite{' and ' if rule else ''}{' and '.join(rule)}, got {value!r}",
-            fix=fix or f"pass a valid {name}",
-        )
-    return number
 
 
 @dataclass(frozen=True)
@@ -150,7 +127,7 @@ def _layout_axes(azimuth):
     return along, across
 
 
-def _to_world(along, across, azimuth, origin):
+def to_world(along, across, azimuth, origin):
     u, v = _layout_axes(azimuth)
     easting = origin[0] + along * u[0] + across * v[0]
     northing = origin[1] + along * u[1] + across * v[1]
@@ -231,8 +208,8 @@ def cart_attitude(easting, northing, heading, ground, *, wheel_track=0.5, wheelb
     >>> round(float(roll[0]), 3), round(float(pitch[0]), 3)  # right (south) side down
     (5.711, 0.0)
     """
-    wheel_track = _check_number("wheel_track", wheel_track, low=0, low_open=True)
-    wheelbase = _check_number("wheelbase", wheelbase, low=0, low_open=True)
+    wheel_track = check_number("wheel_track", wheel_track, low=0, low_open=True)
+    wheelbase = check_number("wheelbase", wheelbase, low=0, low_open=True)
     e = np.asarray(easting, dtype=float)
     n = np.asarray(northing, dtype=float)
     h = np.radians(np.asarray(heading, dtype=float))
@@ -280,7 +257,7 @@ def antenna_offset(roll, pitch, heading, antenna_height=1.0):
     >>> round(float(dn[0]), 4), round(float(de[0]), 4)  # leans south by sin(10°)
     (-0.1736, 0.0)
     """
-    antenna_height = _check_number("antenna_height", antenna_height, low=0)
+    antenna_height = check_number("antenna_height", antenna_height, low=0)
     yaw, pitch, roll = np.broadcast_arrays(
         *(np.atleast_1d(np.asarray(a, dtype=float)) for a in (heading, pitch, roll))
     )

@@ -14,9 +14,10 @@ from dataclasses import dataclass, field
 import numpy as np
 import pandas as pd
 
-from ..io._outputs import write_csv_tables
-from ..workflow._tasks import map_tasks
-from ._common import _check_realizations, _float_key
+from .._validation import check_realizations
+from ..io import write_csv_tables
+from ..workflow import map_tasks
+from ._common import float_key
 
 __all__ = [
     "TABLE_1",
@@ -64,7 +65,7 @@ class SensitivityTask:
             spawn_key=(
                 ("emi", "mag").index(self.model),
                 self.simulation,
-                _float_key(self.variance),
+                float_key(self.variance),
             ),
         )
 
@@ -93,8 +94,7 @@ def run_sensitivity_task(task):
     """
     from scipy.interpolate import griddata
 
-    from ..dipoles._dipole import emi_response, mag_anomaly
-    from ..dipoles._dipole_fit import fit_emi, fit_mag
+    from ..dipoles import emi_response, fit_emi, fit_mag, mag_anomaly
 
     m1, m2, theta, phi, depth = TABLE_1[task.simulation - 1]
     east, north = _perfect_grid()
@@ -249,7 +249,7 @@ def dipole_sensitivity(
     >>> sorted(s.table["parameter"])
     ['azimuth', 'depth', 'inclination', 'm1', 'm2']
     """
-    _check_realizations(realizations)
+    check_realizations(realizations)
     sims = simulations or {"emi": [1, 2, 3, 4, 5, 6], "mag": [1, 2, 3, 4]}
     tasks = [
         SensitivityTask(model, int(sim), float(v), int(realizations), int(seed), int(n_starts))

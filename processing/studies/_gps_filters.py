@@ -31,12 +31,13 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from .._validation import check_realizations
 from ..errors import SurveyError
-from ..io._outputs import write_csv_tables
-from ..positioning._filters import WINDOWS, linear_predictive, lowpass
-from ..simulation._simulate import IDEALIZED_PATHS, gps_errors, idealized_curvature, idealized_path
-from ..workflow._tasks import map_tasks
-from ._common import _check_realizations, _float_key
+from ..io import write_csv_tables
+from ..positioning import WINDOWS, linear_predictive, lowpass
+from ..simulation import IDEALIZED_PATHS, gps_errors, idealized_curvature, idealized_path
+from ..workflow import map_tasks
+from ._common import float_key
 
 __all__ = [
     "STUDY_METHODS",
@@ -141,8 +142,8 @@ class FilterTask:
         """The task's key below the root seed (see the module docstring)."""
         return (
             IDEALIZED_PATHS.index(self.path),
-            _float_key(self.variance),
-            _float_key(self.correlation),
+            float_key(self.variance),
+            float_key(self.correlation),
         )
 
     def seed_sequence(self):
@@ -151,7 +152,7 @@ class FilterTask:
 
 
 def _check_grid(realizations, seed, paths, variances, correlations, orders, windows):
-    _check_realizations(realizations, minimum=2)
+    check_realizations(realizations, minimum=2)
     if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
         raise SurveyError(f"seed must be a whole number >= 0, got {seed!r}", fix="pass seed=0")
     for name in paths:

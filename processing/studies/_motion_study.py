@@ -15,10 +15,11 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from .._validation import check_realizations
 from ..errors import SurveyError
-from ..io._outputs import write_csv_tables
-from ..workflow._tasks import map_tasks
-from ._common import _check_realizations, _float_key
+from ..io import write_csv_tables
+from ..workflow import map_tasks
+from ._common import float_key
 
 __all__ = [
     "MOTION_VARIANCES",
@@ -63,7 +64,7 @@ class MotionTask:
     def seed_sequence(self):
         """The task's own ``numpy.random.SeedSequence``, keyed by variance and realization."""
         return np.random.SeedSequence(
-            self.seed, spawn_key=(_float_key(self.variance), int(self.realization))
+            self.seed, spawn_key=(float_key(self.variance), int(self.realization))
         )
 
 
@@ -77,8 +78,8 @@ def run_motion_task(task):
         ``rms_error`` (m, RMS over all fixes of the horizontal distance between
         the corrected position and the true sensor ground point).
     """
-    from ..positioning._correction import correct
-    from ..simulation._simulate import realistic_survey
+    from ..positioning import correct
+    from ..simulation import realistic_survey
 
     survey_seed = int(task.seed_sequence().generate_state(1)[0])
     sim = realistic_survey(sigma2=task.variance, seed=survey_seed, **dict(task.survey))
@@ -205,8 +206,8 @@ def motion_study(
     >>> sorted(study.summary["method"])
     ['hmm', 'lpf', 'smoother']
     """
-    _check_realizations(realizations)
-    from ..positioning._correction import METHODS
+    check_realizations(realizations)
+    from ..positioning import METHODS
 
     unknown = [m for m in methods if m not in METHODS]
     if unknown:
