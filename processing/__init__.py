@@ -1,5 +1,6 @@
 """cartgps processing: readers, corrections, models and exports for cart-borne UXO surveys."""
 
+from ._progress import Progress, as_progress
 from .errors import (
     ColumnError,
     FormatError,
@@ -29,4 +30,6 @@ __all__ = [
     "TooFewFixesError",
     "ValueRangeError",
     "__version__",
+    "Progress",
+    "as_progress",
 ]

@@ -298,17 +298,9 @@ def _cmd_campaign(args):
 
 def _progress_printer():
     """Progress of long work on stderr via tqdm (silent with TQDM_DISABLE=1)."""
-    from tqdm.auto import tqdm
+    from ._progress import as_progress
 
-    bar = tqdm(total=100, desc="cartgps", unit="%", leave=False)
-
-    def update(fraction, message=""):
-        bar.set_postfix_str(message)
-        bar.update(max(0, round(100 * fraction) - bar.n))
-        if fraction >= 1:
-            bar.close()
-
-    return update
+    return as_progress(True, desc="cartgps", leave=False)
 
 
 def _cmd_report(args):

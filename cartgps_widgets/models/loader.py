@@ -138,7 +138,7 @@ class LoaderModel(PanelModel):
                     self.path,
                     crs=self.crs or None,
                     columns=columns or None,
-                    progress=lambda fraction: self.report(0.9 * fraction, "reading"),
+                    progress=lambda fraction, message: self.report(0.9 * fraction, "reading"),
                 )
             except SurveyError:
                 self.sniff_columns()

@@ -41,6 +41,7 @@ from pathlib import Path
 
 import pyproj
 
+from .._progress import as_progress
 from ..errors import ColumnError, FormatError, ValueRangeError
 from ..survey import ROLES
 from ._geonics import read_geonics
@@ -76,9 +77,10 @@ def read_survey(path, *, crs=None, columns=None, progress=None, layer=None):
     columns : dict of str to str, optional
         Canonical role -> input column name, overriding :data:`ALIASES`
         (roles as in :data:`processing.survey.ROLES`).
-    progress : callable, optional
-        Called as ``progress(fraction)`` with a fraction in [0, 1] as the
-        reading advances.
+    progress : None, bool or callable
+        ``None`` (the default): silent; ``True``: a ``tqdm.auto`` bar; a callable:
+        ``progress(fraction, message)`` as the reading advances, last with 1.0
+        (``docs/conventions.md``, Progress).
     layer : str, optional
         The point layer to read from a GeoPackage holding several (required
         then: ``--layer`` on the command line).
@@ -123,7 +125,7 @@ def read_survey(path, *, crs=None, columns=None, progress=None, layer=None):
     {'latitude': 'Latitude', 'longitude': 'Longitude'}
     """
     path = Path(path)
-    report = progress if callable(progress) else (lambda fraction: None)
+    report = as_progress(progress, desc="reading")
     columns = _check_columns_arg(columns, path)
     target = None if crs is None else _check_crs(crs, path)
     if not path.exists():
@@ -140,12 +142,12 @@ def read_survey(path, *, crs=None, columns=None, progress=None, layer=None):
         data = _utf16_as_utf8(path, data if data is not None else _read_bytes(path))
         head = data[:_SNIFF_BYTES]
     fmt = _sniff(path, head)
-    report(0.1)
+    report(0.1, f"reading {fmt}")
     if fmt == "vector":
         survey = _read_vector(path if regular else data, target, columns, layer, source=path)
     else:
         data = data if data is not None else _read_bytes(path)
-        report(0.3)
+        report(0.3, f"parsing {fmt}")
         if fmt == "geonics":
             survey = read_geonics(path, data, target)
         elif fmt == "nmea":
@@ -157,7 +159,7 @@ def read_survey(path, *, crs=None, columns=None, progress=None, layer=None):
     if not regular:
         # the path cannot be read again to hash it: record the hash of the bytes read
         survey.source_sha256 = hashlib.sha256(raw if raw is not None else data).hexdigest()
-    report(1.0)
+    report(1.0, "read")
     return survey
 
 

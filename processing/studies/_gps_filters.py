@@ -477,8 +477,10 @@ def gps_filter_study(
     scheduler : None, str or distributed.Client
         Where the tasks run (see :data:`LOCAL_SCHEDULERS`): None for Dask's local
         scheduler on this machine's cores, ``"tcp://HOST:PORT"`` for a cluster.
-    progress : bool
-        Show a ``tqdm`` progress bar over the tasks.
+    progress : None, bool or callable
+        ``True`` (the default): a ``tqdm.auto`` bar over the tasks (``TQDM_DISABLE=1``
+        silences it); ``None``/``False``: silent; a callable: ``progress(fraction,
+        message)`` as tasks finish (``docs/conventions.md``, Progress).
 
     Returns
     -------
@@ -501,7 +503,7 @@ def gps_filter_study(
         orders=orders,
         windows=windows,
     )
-    results = map_tasks(run_filter_task, tasks, scheduler, progress)
+    results = map_tasks(run_filter_task, tasks, scheduler, progress, desc="filter study")
     summary = pd.concat([r["summary"] for r in results], ignore_index=True)
     profiles = [r["by_measurement"] for r in results if len(r["by_measurement"])]
     by_measurement = (

@@ -193,8 +193,10 @@ def motion_study(
     scheduler : None, str or distributed.Client
         Where the tasks run (see :data:`LOCAL_SCHEDULERS`): None for Dask's local
         scheduler on this machine's cores, ``"tcp://HOST:PORT"`` for a cluster.
-    progress : bool
-        Show a progress bar over the tasks.
+    progress : None, bool or callable
+        ``True`` (the default): a ``tqdm.auto`` bar over the tasks (``TQDM_DISABLE=1``
+        silences it); ``None``/``False``: silent; a callable: ``progress(fraction,
+        message)`` as tasks finish (``docs/conventions.md``, Progress).
 
     Returns
     -------

@@ -207,8 +207,10 @@ def process_campaign(
         Folder for ``<survey stem>.gpkg`` per survey and :data:`INDEX_NAME`.
     scheduler : None, str or distributed.Client
         See :func:`processing.workflow.map_tasks`.
-    progress : bool
-        Progress bar as surveys finish.
+    progress : None, bool or callable
+        ``True`` (the default): a ``tqdm.auto`` bar as surveys finish (``TQDM_DISABLE=1``
+        silences it); ``None``/``False``: silent; a callable: ``progress(fraction,
+        message)`` as surveys finish (``docs/conventions.md``, Progress).
     overwrite : bool
         Replace existing outputs.
     crs, columns

@@ -11,6 +11,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import pandas as pd
 
+from .._progress import as_progress
 from .._validation import check_grid_area, check_process_options
 from ..anomalies._gridding import DEFAULT_MAX_DISTANCE, Grid
 from ..anomalies._targets import background_level
@@ -874,8 +875,8 @@ def process_survey(
         Most dipoles one group's fit may add beyond its picks (targets under one pick).
     antenna_height, antenna_offset : optional
         Mast geometry for the tilt correction (see :func:`processing.correct`).
-    progress : callable, optional
-        Called as ``progress(fraction, message)``.
+    progress : None, bool or callable
+        None silent, True a ``tqdm.auto`` bar, or ``progress(fraction, message)`` (conventions).
     n_sigma : float
         Picking threshold in noise standard deviations.
     residual_rounds : int
@@ -902,7 +903,7 @@ def process_survey(
     """
     from ..positioning._correction import correct
 
-    report = progress if callable(progress) else (lambda fraction, message: None)
+    report = as_progress(progress, desc="cartgps process")
     # everything that can be checked is checked before the work starts
     check_process_options(
         survey,

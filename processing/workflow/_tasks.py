@@ -7,6 +7,7 @@ nothing in the results. Nothing home-made stands in for a scheduler.
 
 from __future__ import annotations
 
+from .._progress import as_progress
 from ..errors import SurveyError
 
 __all__ = ["LOCAL_SCHEDULERS", "map_tasks"]
@@ -15,7 +16,7 @@ __all__ = ["LOCAL_SCHEDULERS", "map_tasks"]
 LOCAL_SCHEDULERS = ("processes", "threads", "sync")
 
 
-def map_tasks(func, tasks, scheduler, progress, desc="filter study"):
+def map_tasks(func, tasks, scheduler, progress=None, desc="tasks"):
     """Apply ``func`` to every task through Dask, results in task order.
 
     Parameters
@@ -28,23 +29,40 @@ def map_tasks(func, tasks, scheduler, progress, desc="filter study"):
         ``None`` or ``"processes"``: Dask's local multiprocessing scheduler over the
         machine's cores; ``"threads"`` or ``"sync"``: Dask's other local schedulers;
         ``"tcp://HOST:PORT"`` (or a ``dask.distributed.Client``): that cluster.
-    progress : bool
-        A ``tqdm.auto`` bar that advances as tasks finish.
+    progress : None, bool or callable
+        The convention of ``docs/conventions.md`` (Progress): ``None``/``False`` silent,
+        ``True`` a ``tqdm.auto`` bar over the tasks (``TQDM_DISABLE=1`` silences it), or
+        ``progress(fraction, message)``, called as tasks finish and last with 1.0.
     desc : str
-        Label of the progress bar.
+        Label of the progress bar and of the messages.
+
+    Returns
+    -------
+    list
+        ``func(task)`` for every task, in task order.
+
+    Examples
+    --------
+    >>> seen = []
+    >>> map_tasks(abs, [-1, 2, -3], "sync", lambda fraction, message: seen.append(fraction))
+    [1, 2, 3]
+    >>> [round(f, 3) for f in seen]
+    [0.333, 0.667, 1.0]
     """
-    from tqdm.auto import tqdm
+    report = as_progress(progress, desc=desc, total=len(tasks), unit="task")
+    done = [0]
 
-    bar = tqdm(total=len(tasks), desc=desc, disable=not progress)
-    try:
+    def tick():
+        done[0] += 1
+        report(done[0] / max(len(tasks), 1), f"{desc}: {done[0]} of {len(tasks)}")
+
+    with report:
         if scheduler is None or scheduler in LOCAL_SCHEDULERS:
-            return _map_local(func, tasks, scheduler or "processes", bar)
-        return _map_distributed(func, tasks, scheduler, bar)
-    finally:
-        bar.close()
+            return _map_local(func, tasks, scheduler or "processes", tick)
+        return _map_distributed(func, tasks, scheduler, tick)
 
 
-def _map_local(func, tasks, scheduler, bar):
+def _map_local(func, tasks, scheduler, tick):
     import os
 
     import dask
@@ -57,14 +75,14 @@ def _map_local(func, tasks, scheduler, bar):
 
     class _Tick(Callback):
         def _posttask(self, key, result, dsk, state, worker_id):
-            bar.update(1)
+            tick()
 
     jobs = [dask.delayed(func, pure=False)(task) for task in tasks]
     with _Tick():
         return list(dask.compute(*jobs, scheduler=scheduler, num_workers=workers))
 
 
-def _map_distributed(func, tasks, scheduler, bar):
+def _map_distributed(func, tasks, scheduler, tick):
     try:
         from distributed import Client, as_completed
     except ImportError:  # pragma: no cover - the extra is installed by make test
@@ -83,7 +101,7 @@ def _map_distributed(func, tasks, scheduler, bar):
     try:
         futures = client.map(func, tasks, pure=False)
         for _ in as_completed(futures):
-            bar.update(1)
+            tick()
         return client.gather(futures)
     finally:
         if own:
