@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .._validation import check_count
+from .._checks import check_count
 from ..errors import SurveyError
 
 __all__ = ["WINDOWS", "lowpass", "linear_predictive", "curvature", "window_taps"]

@@ -19,7 +19,7 @@ import numpy as np
 import pandas as pd
 from scipy import optimize
 
-from .._validation import check_count, check_number, check_option
+from .._checks import check_count, check_number, check_option
 from ..errors import SurveyError
 
 __all__ = [

@@ -20,7 +20,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import pandas as pd
 
-from .._validation import check_number, check_option
+from .._checks import check_number, check_option
 from ..errors import SurveyError
 from ..survey import Survey
 from ._gps_errors import gps_errors
