@@ -1,6 +1,7 @@
 """cartgps processing: readers, corrections, models and exports for cart-borne UXO surveys."""
 
 from ._version import VERSION as __version__
+from ._progress import Progress, as_progress
 from .errors import (
     ColumnError,
     FormatError,
@@ -28,4 +29,6 @@ __all__ = [
     "TooFewFixesError",
     "ValueRangeError",
     "__version__",
+    "Progress",
+    "as_progress",
 ]

@@ -15,7 +15,7 @@ import numpy as np
 import pandas as pd
 
 from ..dipoles import emi_response, mag_anomaly
-from ._terrain import _to_world
+from ._terrain import to_world
 
 __all__ = [
     "BuriedTarget",
@@ -104,7 +104,7 @@ def target_table(targets, *, azimuth, origin):
     """
     rows = []
     for t in targets:
-        e, n = _to_world(np.array([t.along]), np.array([t.across]), azimuth, origin)
+        e, n = to_world(np.array([t.along]), np.array([t.across]), azimuth, origin)
         # both clockwise seen from above: the pass direction's azimuth plus the axis's
         az = (float(azimuth) + t.axis_azimuth_from_pass) % 360.0
         inc, a = np.radians(t.axis_inclination), np.radians(az)
@@ -233,7 +233,7 @@ def imu_log(
     >>> len(log), log["heading"].round(6).unique().tolist()
     (11, [90.0])
     """
-    from ..positioning._orientation import (
+    from ..positioning import (
         attitude_from_euler,
         euler_from_attitude,
         interpolate_attitude,

@@ -14,9 +14,10 @@ from dataclasses import dataclass, field
 import numpy as np
 import pandas as pd
 
-from ..io._outputs import write_csv_tables
-from ..workflow._tasks import map_tasks
-from ._common import _check_realizations, _float_key
+from .._checks import check_realizations
+from ..io import write_csv_tables
+from ..workflow import map_tasks
+from ._common import float_key
 
 __all__ = [
     "TABLE_1",
@@ -66,7 +67,7 @@ class SensitivityTask:
             spawn_key=(
                 ("emi", "mag").index(self.model),
                 self.simulation,
-                _float_key(self.variance),
+                float_key(self.variance),
             ),
         )
 
@@ -269,7 +270,7 @@ def dipole_sensitivity(
     >>> sorted(s.table["parameter"])
     ['axis_azimuth', 'axis_inclination', 'depth', 'm1', 'm2']
     """
-    _check_realizations(realizations)
+    check_realizations(realizations)
     sims = simulations or {"emi": [1, 2, 3, 4, 5, 6], "mag": [1, 2, 3, 4]}
     tasks = [
         SensitivityTask(model, int(sim), float(v), int(realizations), int(seed), int(n_starts))
