@@ -1,7 +1,7 @@
 """cartgps processing: readers, corrections, models and exports for cart-borne UXO surveys."""
 
-from ._version import VERSION as __version__
 from ._progress import Progress, as_progress
+from ._version import VERSION as __version__
 from .errors import (
     ColumnError,
     FormatError,
