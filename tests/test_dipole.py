@@ -392,7 +392,7 @@ def test_bad_input_messages():
         axis_inclination=0.0,
         axis_azimuth=90.0,
     )
-    with pytest.raises(ValueRangeError, match=r"depth must lie in \(0.0, inf\] m, got -0.5.*Fix"):
+    with pytest.raises(ValueRangeError, match=r"depth must be finite and > 0.0 m, got -0.5.*Fix"):
         emi_response(0.0, 0.0, 0.0, **dict(good, depth=-0.5))
     with pytest.raises(ValueRangeError, match=r"axis_inclination must lie in \[-90.0, 90.0\]"):
         emi_response(0.0, 0.0, 0.0, **dict(good, axis_inclination=120.0))

@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .._checks import check_log_probabilities
+from .._validation import check_log_probabilities
 from ..errors import SurveyError
 from ._kernels import (
     BLOCK,

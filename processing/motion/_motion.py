@@ -21,7 +21,7 @@ import numpy as np
 import pandas as pd
 from scipy import ndimage
 
-from .._checks import check_count, check_positive, check_probability
+from .._validation import check_count, check_positive, check_probability
 from ..errors import SurveyError, TooFewFixesError
 from ._cart_model import (
     ESTIMATE_SAMPLES,

@@ -10,8 +10,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from .._checks import check_count
 from .._options import WINDOWS
+from .._validation import check_count
 from ..errors import SurveyError
 
 __all__ = ["WINDOWS", "lowpass", "linear_predictive", "curvature", "window_taps"]

@@ -50,7 +50,7 @@ import numpy as np
 from scipy import ndimage
 from scipy.spatial.transform import Rotation, RotationSpline, Slerp
 
-from .._checks import check_float_array, check_rotations
+from .._validation import check_float_array, check_rotations
 from ..errors import SurveyError, ValueRangeError
 from ._filters import WINDOWS, window_taps
 

@@ -14,7 +14,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from .._checks import check_float_array
+from .._validation import check_float_array
 from ..errors import SurveyError, TooFewFixesError, ValueRangeError
 from ._orientation import attitude_from_euler
 

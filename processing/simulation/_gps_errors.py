@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 from scipy import linalg
 
-from .._checks import check_count, check_number
+from .._validation import check_count, check_number
 from ..errors import SurveyError
 
 __all__ = ["gps_errors"]

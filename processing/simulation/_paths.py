@@ -19,7 +19,7 @@ import numpy as np
 import pandas as pd
 from scipy import optimize
 
-from .._checks import check_count, check_number, check_option
+from .._validation import check_count, check_number, check_option
 from ..errors import SurveyError
 
 __all__ = [
@@ -91,7 +91,7 @@ def idealized_curvature(name, n=500, step=1.0):
     >>> round(1 / idealized_curvature("circle"), 3)
     79.419
     """
-    check_option(name, IDEALIZED_PATHS, "idealized path")
+    check_option("idealized path", name, IDEALIZED_PATHS)
     n = check_count("n", n, 3)
     step = check_number("step", step, low=0, low_open=True)
     if name == "line":
@@ -177,7 +177,7 @@ def idealized_path(name, n=500, step=1.0):
     >>> bool(np.allclose(d, 1.0)), len(easting)
     (True, 500)
     """
-    check_option(name, IDEALIZED_PATHS, "idealized path")
+    check_option("idealized path", name, IDEALIZED_PATHS)
     n = check_count("n", n, 3)
     step = check_number("step", step, low=0, low_open=True)
     if name == "line":

@@ -20,7 +20,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import pandas as pd
 
-from .._checks import check_number, check_option
+from .._validation import check_number, check_option
 from ..errors import SurveyError
 from ..survey import Survey
 from ._gps_errors import gps_errors
@@ -438,7 +438,7 @@ def simulate(name, *, sigma2=None, rho=0.0, seed=0):
     >>> simulate("realistic", seed=2).parameters["sigma2"]
     0.0001
     """
-    check_option(name, SIMULATIONS, "simulation")
+    check_option("simulation", name, SIMULATIONS)
     if name == "realistic":
         return realistic_survey(sigma2=1e-4 if sigma2 is None else sigma2, rho=rho, seed=seed)
     return idealized_survey(name, sigma2=0.1 if sigma2 is None else sigma2, rho=rho, seed=seed)

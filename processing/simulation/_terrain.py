@@ -27,7 +27,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from .._checks import check_number
+from .._validation import check_number
 
 __all__ = [
     "DEFAULT_BUMPS",

@@ -14,7 +14,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import pandas as pd
 
-from .._checks import check_realizations
+from .._validation import check_realizations
 from ..io import write_csv_tables
 from ..workflow import map_tasks
 from ._common import float_key

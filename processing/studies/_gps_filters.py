@@ -31,7 +31,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from .._checks import check_realizations
+from .._validation import check_realizations
 from ..errors import SurveyError
 from ..io import write_csv_tables
 from ..positioning import WINDOWS, linear_predictive, lowpass

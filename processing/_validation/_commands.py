@@ -1,4 +1,4 @@
-"""The one home of argument checks: options and parameters checked before any work starts.
+"""The options of a run (``correct``, ``process``, ``report``), checked before any work starts.
 
 The command (:mod:`processing.cli`), :func:`processing.correct` and
 :func:`processing.workflow.process_survey` all call these, so a Python user gets the
@@ -13,105 +13,10 @@ mistake (cm for m) or a typo, never a real set-up.
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
-from .errors import ColumnError, SurveyError, ValueRangeError
-
-
-def check_number(name, value, *, low=None, high=None, low_open=False, unit="", fix=None):
-    """A finite float within [low, high] (``low_open`` excludes ``low``), or a ValueRangeError.
-
-    Parameters
-    ----------
-    name : str
-        The parameter's name, for the message.
-    value : object
-        What the caller passed.
-    low, high : float, optional
-        Bounds (``None``: unbounded on that side).
-    low_open : bool
-        Exclude ``low`` itself.
-    unit : str
-        Unit for the message, with its leading space (``" m"``).
-    fix : str, optional
-        The fix the message suggests (default: pass a number in the interval).
-
-    Returns
-    -------
-    float
-
-    Examples
-    --------
-    >>> check_number("depth", "0.5", low=0.0, low_open=True, unit=" m")
-    0.5
-    """
-    try:
-        number = float(value)
-    except (TypeError, ValueError):
-        raise ValueRangeError(
-            f"{name} must be a number{unit}, got {value!r}", fix=fix or f"pass {name} as a float"
-        ) from None
-    if not math.isfinite(number):
-        raise ValueRangeError(
-            f"{name} must be finite, got {number}", fix=fix or f"pass a finite {name}"
-        )
-    below = low is not None and (number <= low if low_open else number < low)
-    above = high is not None and number > high
-    if below or above:
-        left = "(" if low_open else "["
-        interval = f"{left}{'-inf' if low is None else low}, {'inf' if high is None else high}]"
-        raise ValueRangeError(
-            f"{name} must lie in {interval}{unit}, got {number}",
-            fix=fix or f"pass {name} within {interval}",
-        )
-    return number
-
-
-def check_noise(noise, shape):
-    """Noise (one standard deviation per datum, the data's unit) broadcast to ``shape``, flat.
-
-    Raises a ValueRangeError unless every value is positive and finite, or when
-    ``noise`` does not broadcast to ``shape``.
-
-    Examples
-    --------
-    >>> check_noise(0.5, (2, 2)).tolist()
-    [0.5, 0.5, 0.5, 0.5]
-    """
-    try:
-        noise = np.broadcast_to(np.asarray(noise, dtype=np.float64), shape).ravel()
-    except (TypeError, ValueError):
-        raise ValueRangeError(
-            f"noise must be one number or one per datum ({shape}), got {np.shape(noise)}",
-            column="noise",
-            fix="pass the standard deviation of each datum, or None",
-        ) from None
-    if not np.all(np.isfinite(noise) & (noise > 0)):
-        raise ValueRangeError(
-            "noise must be positive and finite (data units)",
-            column="noise",
-            fix="pass the standard deviation of each datum, or None",
-        )
-    return noise
-
-
-def check_option(name, value, valid):
-    """``value`` if it is one of ``valid``, else a ValueRangeError listing them.
-
-    Examples
-    --------
-    >>> check_option("kind", "emi", ("emi", "mag"))
-    'emi'
-    """
-    if value not in valid:
-        raise ValueRangeError(
-            f"{name} must be one of {', '.join(map(repr, valid))}, got {value!r}",
-            fix=f"pass {name}={valid[0]!r} or another listed value",
-        )
-    return value
-
+from .._options import DEFAULT_ORDER, METHODS, WINDOWS
+from ..errors import ColumnError, SurveyError, ValueRangeError
 
 __all__ = [
     "ANTENNA_HEIGHT_RANGE",
@@ -243,7 +148,6 @@ def _check_antenna(antenna_height, antenna_offset):
 def _check_order(method, order, survey=None):
     if order is None:
         return
-    from ._options import DEFAULT_ORDER
 
     if method not in ORDER_METHODS:
         raise SurveyError(
@@ -308,8 +212,6 @@ def check_correct_options(
 0 to 5 m, the plausible range of a GPS antenna's height above the ground on a cart's mast. \
 Fix: give it in m (e.g. --antenna-height 1.2).
     """
-    from ._options import METHODS, WINDOWS
-
     if method not in METHODS:
         raise SurveyError(
             f"unknown correction method {method!r}",

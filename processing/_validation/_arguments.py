@@ -1,22 +1,22 @@
 """Generic argument checks of the library's functions: numbers, counts, options, arrays, rotations.
 
-The companion of :mod:`processing._validation` (which checks the options of a run as the
-command spells them): the checks every subpackage shares, in one place instead of a copy
-per module. Each returns the checked value, or raises a
-:class:`processing.errors.SurveyError` subclass whose message names the parameter and the
-value, the rule and the fix.
+The checks every subpackage shares, in one place instead of a copy per module (the options
+of a whole run, as the command spells them, are checked in ``_commands``). Each returns the
+checked value, or raises a :class:`processing.errors.SurveyError` subclass whose message
+names the parameter and the value, the rule and the fix.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from .errors import SurveyError, ValueRangeError
+from ..errors import SurveyError, ValueRangeError
 
 __all__ = [
     "check_count",
     "check_float_array",
     "check_log_probabilities",
+    "check_noise",
     "check_number",
     "check_option",
     "check_positive",
@@ -26,7 +26,7 @@ __all__ = [
 ]
 
 
-def check_number(name, value, *, low=None, high=None, low_open=False, fix=None):
+def check_number(name, value, *, low=None, high=None, low_open=False, unit="", fix=None):
     """A finite number, optionally with bounds, as a float.
 
     Parameters
@@ -39,6 +39,8 @@ def check_number(name, value, *, low=None, high=None, low_open=False, fix=None):
         Bounds: ``value >= low`` (``> low`` with ``low_open``) and ``value <= high``.
     low_open : bool
         Whether ``low`` itself is refused.
+    unit : str
+        Unit for the message, with its leading space (``" m"``).
     fix : str, optional
         The fix the message suggests.
 
@@ -48,38 +50,79 @@ def check_number(name, value, *, low=None, high=None, low_open=False, fix=None):
 
     Raises
     ------
-    processing.errors.SurveyError
+    processing.errors.ValueRangeError
 
     Examples
     --------
     >>> check_number("step", "0.05", low=0, low_open=True)
     0.05
-    >>> check_number("step", -1, low=0, low_open=True)
+    >>> check_number("step", -1, low=0, low_open=True, unit=" m")
     Traceback (most recent call last):
     ...
-    processing.errors.SurveyError: step must be finite and > 0, got -1. Fix: pass a valid step.
+    processing.errors.ValueRangeError: step must be finite and > 0 m, got -1. \
+Fix: pass a valid step.
+    >>> check_number("axis_inclination", 100, low=-90.0, high=90.0, unit=" deg")
+    Traceback (most recent call last):
+    ...
+    processing.errors.ValueRangeError: axis_inclination must lie in [-90.0, 90.0] deg, got 100. \
+Fix: pass axis_inclination within [-90.0, 90.0].
     """
     try:
         if isinstance(value, bool):
             raise TypeError("a bool is not a number")
         number = float(value)
     except (TypeError, ValueError):
-        raise SurveyError(
-            f"{name} must be a number, got {value!r}", fix=fix or f"pass a number for {name}"
+        raise ValueRangeError(
+            f"{name} must be a number{unit}, got {value!r}", fix=fix or f"pass a number for {name}"
         ) from None
     bad = not np.isfinite(number)
     if low is not None:
         bad |= number <= low if low_open else number < low
     if high is not None:
         bad |= number > high
-    if bad:
-        rule = [] if low is None else [f"{'>' if low_open else '>='} {low}"]
-        rule += [] if high is None else [f"<= {high}"]
-        raise SurveyError(
-            f"{name} must be finite{' and ' if rule else ''}{' and '.join(rule)}, got {value!r}",
-            fix=fix or f"pass a valid {name}",
+    if not bad:
+        return number
+    if low is not None and high is not None:
+        # both bounds: the interval reads best
+        interval = f"{'(' if low_open else '['}{low}, {high}]"
+        raise ValueRangeError(
+            f"{name} must lie in {interval}{unit}, got {value!r}",
+            fix=fix or f"pass {name} within {interval}",
         )
-    return number
+    rule = [] if low is None else [f"{'>' if low_open else '>='} {low}"]
+    rule += [] if high is None else [f"<= {high}"]
+    raise ValueRangeError(
+        f"{name} must be finite{' and ' if rule else ''}{' and '.join(rule)}{unit}, got {value!r}",
+        fix=fix or f"pass a valid {name}",
+    )
+
+
+def check_noise(noise, shape):
+    """Noise (one standard deviation per datum, the data's unit) broadcast to ``shape``, flat.
+
+    Raises a ValueRangeError unless every value is positive and finite, or when
+    ``noise`` does not broadcast to ``shape``.
+
+    Examples
+    --------
+    >>> check_noise(0.5, (2, 2)).tolist()
+    [0.5, 0.5, 0.5, 0.5]
+    """
+    try:
+        noise = np.broadcast_to(np.asarray(noise, dtype=np.float64), shape).ravel()
+    except (TypeError, ValueError):
+        raise ValueRangeError(
+            f"noise must be one number or one per datum ({shape}), got {np.shape(noise)}",
+            column="noise",
+            fix="pass the standard deviation of each datum, or None",
+        ) from None
+    if not np.all(np.isfinite(noise) & (noise > 0)):
+        raise ValueRangeError(
+            "noise must be positive and finite (data units)",
+            column="noise",
+            fix="pass the standard deviation of each datum, or None",
+        )
+    return noise
 
 
 def check_positive(name, value, *, allow_none=False, fix=None):
@@ -92,7 +135,7 @@ def check_positive(name, value, *, allow_none=False, fix=None):
     >>> check_positive("sigma", 0)
     Traceback (most recent call last):
     ...
-    processing.errors.SurveyError: sigma must be finite and > 0, got 0. Fix: pass e.g. sigma=0.05.
+    processing.errors.ValueRangeError: sigma must be finite and > 0, got 0. Fix: pass e.g. sigma=0.05.
     """
     if value is None and allow_none:
         return None
@@ -197,22 +240,23 @@ got 1. Fix: pass e.g. realizations=100.
     return check_count("realizations", realizations, minimum, fix=fix)
 
 
-def check_option(value, valid, what):
+def check_option(name, value, valid):
     """One of the ``valid`` options (a module constant such as ``WINDOWS``), unchanged.
 
     Examples
     --------
-    >>> check_option("line", ("line", "arc-1/8"), "idealized path")
-    'line'
-    >>> check_option("spiral", ("line", "arc-1/8"), "idealized path")
+    >>> check_option("kind", "emi", ("emi", "mag"))
+    'emi'
+    >>> check_option("idealized path", "spiral", ("line", "arc-1/8"))
     Traceback (most recent call last):
     ...
-    processing.errors.SurveyError: unknown idealized path 'spiral'. Fix: choose one of line, \
-arc-1/8.
+    processing.errors.ValueRangeError: unknown idealized path 'spiral': idealized path must be one \
+of 'line', 'arc-1/8'. Fix: choose one of line, arc-1/8.
     """
     if value not in valid:
-        raise SurveyError(
-            f"unknown {what} {value!r}", fix=f"choose one of {', '.join(map(str, valid))}"
+        raise ValueRangeError(
+            f"unknown {name} {value!r}: {name} must be one of {', '.join(map(repr, valid))}",
+            fix=f"choose one of {', '.join(map(str, valid))}",
         )
     return value
 
@@ -304,7 +348,7 @@ list. Fix: build it with attitude_from_euler(roll, pitch, heading).
     """
     from scipy.spatial.transform import Rotation
 
-    from .errors import TooFewFixesError
+    from ..errors import TooFewFixesError
 
     if not isinstance(rotations, Rotation):
         raise SurveyError(

@@ -1,0 +1,64 @@
+"""The one home of argument checks.
+
+``_arguments`` holds the generic checks every subpackage shares (numbers, counts, options,
+noise, arrays, rotations); ``_commands`` checks the options of a whole run (``correct``,
+``process``, ``report``) before any work starts, so the command (:mod:`processing.cli`)
+and a Python caller get the same message. Every check raises a
+:class:`processing.errors.SurveyError` subclass naming the value, the rule and the fix.
+"""
+
+from ._arguments import (
+    check_count,
+    check_float_array,
+    check_log_probabilities,
+    check_noise,
+    check_number,
+    check_option,
+    check_positive,
+    check_probability,
+    check_realizations,
+    check_rotations,
+)
+from ._commands import (
+    ANTENNA_HEIGHT_RANGE,
+    ANTENNA_OFFSET_LIMIT,
+    FIELD_DECLINATION_RANGE,
+    FIELD_INCLINATION_RANGE,
+    GEOPACKAGE_MAX_COLUMNS,
+    MAX_GRID_CELLS,
+    ORDER_METHODS,
+    SENSOR_HEIGHT_RANGE,
+    WIDTH_SIGMAS,
+    check_correct_options,
+    check_grid_area,
+    check_layer_columns,
+    check_process_options,
+    check_report_options,
+)
+
+__all__ = [
+    "check_count",
+    "check_float_array",
+    "check_log_probabilities",
+    "check_noise",
+    "check_number",
+    "check_option",
+    "check_positive",
+    "check_probability",
+    "check_realizations",
+    "check_rotations",
+    "ANTENNA_HEIGHT_RANGE",
+    "ANTENNA_OFFSET_LIMIT",
+    "FIELD_DECLINATION_RANGE",
+    "FIELD_INCLINATION_RANGE",
+    "GEOPACKAGE_MAX_COLUMNS",
+    "MAX_GRID_CELLS",
+    "ORDER_METHODS",
+    "SENSOR_HEIGHT_RANGE",
+    "WIDTH_SIGMAS",
+    "check_correct_options",
+    "check_grid_area",
+    "check_layer_columns",
+    "check_process_options",
+    "check_report_options",
+]
