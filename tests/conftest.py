@@ -1,19 +1,11 @@
 """Shared fixtures: seeded data, the real surveys in tests/data, an artefacts folder."""
 
-from pathlib import Path
-
 import numpy as np
 import pandas as pd
 import pytest
+from _helpers import ARTIFACTS
 
 from processing import Survey
-
-ROOT = Path(__file__).resolve().parents[1]
-
-
-# Real field files, copied from shared/real_surveys with their licences (tests/data/README.md).
-REAL = ROOT / "tests" / "data" / "real_surveys"
-ARTIFACTS = ROOT / "artifacts"
 
 
 @pytest.fixture

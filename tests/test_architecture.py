@@ -143,3 +143,29 @@ def test_process_survey_is_orchestration_only():
     ]
     lines = function.end_lineno - function.lineno + 1
     assert lines <= MAX_PROCESS_SURVEY_LINES, f"process_survey is {lines} lines"
+
+
+def test_no_test_imports_another_test_module():
+    # shared set-up lives in tests/_helpers.py; a test module importing another runs its tests twice
+    offenders = []
+    for path in sorted((ROOT / "tests").rglob("*.py")):
+        tree = ast.parse(path.read_text(encoding="utf-8"))
+        for node in ast.walk(tree):
+            names = []
+            if isinstance(node, ast.Import):
+                names = [alias.name for alias in node.names]
+            elif isinstance(node, ast.ImportFrom) and node.level == 0 and node.module:
+                names = [node.module]
+            for name in names:
+                first = name.split(".")[0]
+                if first in ("tests", "conftest") or first.startswith("test_"):
+                    offenders.append(f"{path.relative_to(ROOT)} imports {name}")
+    assert offenders == []
+
+
+def test_tests_mirror_the_subpackages():
+    subpackages = {path.parent.name for path in (ROOT / "processing").glob("*/__init__.py")} - {
+        "_validation"
+    }
+    folders = {path.name for path in (ROOT / "tests").iterdir() if path.is_dir()}
+    assert subpackages <= folders, f"no tests/ folder for {sorted(subpackages - folders)}"

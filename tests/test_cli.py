@@ -9,8 +9,7 @@ import numpy as np
 import pandas as pd
 import pyogrio
 import pytest
-from conftest import REAL
-from test_filters import brute_linear_predictive, brute_lowpass
+from _helpers import REAL, brute_linear_predictive, brute_lowpass
 
 CARTGPS = [sys.executable, "-m", "processing.cli"]
 

@@ -8,11 +8,10 @@ is only forwarded by a module ``__getattr__`` does not count as defined.
 
 import ast
 import re
-from pathlib import Path
 
 import pytest
+from _helpers import ROOT
 
-ROOT = Path(__file__).resolve().parents[1]
 PAGE = ROOT / "docs" / "conventions.md"
 POINTER = "docs/conventions.md"
 DIFFERS = "Where the code still differs"

@@ -13,7 +13,7 @@ import sys
 from pathlib import Path
 
 import pytest
-from conftest import ROOT
+from _helpers import ROOT
 
 from processing import SurveyError, as_progress, read_survey
 from processing.studies import motion_study

@@ -10,8 +10,8 @@ import sys
 from pathlib import Path
 
 import pytest
+from _helpers import ROOT
 
-ROOT = Path(__file__).resolve().parents[1]
 PLUGINS = Path("/usr/share/qgis/python/plugins")
 DEBIAN_PYTHON = "/usr/bin/python3"
 MESSAGE = (

@@ -13,10 +13,10 @@ import sys
 from pathlib import Path
 
 import pytest
+from _helpers import ROOT
 
 pytestmark = pytest.mark.slow
 
-ROOT = Path(__file__).resolve().parents[1]
 EXAMPLE = ROOT / "example_surveys" / "realistic_survey.csv"
 KERNEL = "cartgps-wheel-test"  # a name no other install provides
 

@@ -11,14 +11,12 @@ measured when these tests were written:
 """
 
 import difflib
-from functools import reduce
-from pathlib import Path
 
 import numpy as np
 import pandas as pd
 import pyproj
 import pytest
-from conftest import REAL
+from _helpers import DATA, REAL, em31_reading, gga, logger_records, nmea, rmc, write_r31
 
 from processing.errors import (
     ColumnError,
@@ -39,39 +37,6 @@ from processing.io import (
 
 EM31 = REAL / "geonics_em31_sea_ice"
 G858 = REAL / "g858_gradiometer_grid" / "Mag_ex1.dat"
-DATA = Path(__file__).resolve().parent / "data"
-
-
-def nmea(body):
-    """A sentence with its checksum."""
-    checksum = reduce(lambda a, c: a ^ ord(c), body, 0)
-    return f"${body}*{checksum:02X}"
-
-
-def gga(hhmmss, lat="4530.00000", lon="07530.00000", quality=1, talker="GP"):
-    return nmea(f"{talker}GGA,{hhmmss},{lat},N,{lon},W,{quality},09,0.9,075.0,M,-34.0,M,,")
-
-
-def rmc(hhmmss, ddmmyy, lat="4530.00000", lon="07530.00000"):
-    return nmea(f"GPRMC,{hhmmss},A,{lat},N,{lon},W,0.1,90.0,{ddmmyy},,,A")
-
-
-def logger_records(sentence, counter):
-    chunks = [sentence[i : i + 22] for i in range(0, len(sentence), 22)]
-    out = [("@" if k == 0 else "#") + c.ljust(22) for k, c in enumerate(chunks)]
-    return out + ["!" + str(counter).rjust(22)]
-
-
-def em31_reading(read1, read2, counter, flag=0x86):
-    return (
-        "T" + chr(flag) + f"{read1:+05d}"[-5:] + f"{read2:+05d}"[-5:] + " " + str(counter).rjust(10)
-    )
-
-
-def write_r31(path, body):
-    head = ["EM31MK2 W221GPS0000   3", "H SYNTH      1.000", "L0", "Z11042017 18:15:45"]
-    path.write_bytes(("\r\n".join(r.ljust(23) for r in head + body) + "\r\n").encode("latin-1"))
-    return path
 
 
 # --------------------------------------------------------------------------- constants

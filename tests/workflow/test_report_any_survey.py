@@ -9,19 +9,17 @@ import json
 import os
 import subprocess
 import sys
-from pathlib import Path
 
 import nbformat
 import pandas as pd
 import pytest
+from _helpers import KERNEL, ROOT, ensure_kernel
 
 import processing
 from cartgps_widgets.models import DipolesModel, WorkbenchState
 from processing.anomalies import guess_channels
 from processing.workflow import AUTO, plan_report, run_report
-from tests.test_notebooks import KERNEL, ensure_kernel
 
-ROOT = Path(__file__).resolve().parents[1]
 EXAMPLE = ROOT / "example_surveys" / "realistic_survey.csv"
 RENAMED = {"EM61": "EM_ch1 [mV]", "MAG": "TF_nT"}
 

@@ -4,19 +4,19 @@ import json
 import os
 import subprocess
 import sys
-from pathlib import Path
 
 import numpy as np
 import pandas as pd
 import pyogrio
 import pytest
+from _helpers import ROOT
 
 from processing import read_survey, write_geopackage
 from processing.anomalies import NODATA
 from processing.io import VECTOR_LAYERS, read_geopackage
 from processing.simulation import BuriedTarget, realistic_survey
 
-CHECK = Path(__file__).resolve().parent / "qgis" / "check_geopackage.py"
+CHECK = ROOT / "tests" / "qgis" / "check_geopackage.py"
 TARGETS = (
     BuriedTarget(2.0, 0.75, 0.6, 10.0, 40.0, 0.0, 270.0, 0.5),
     BuriedTarget(4.5, 1.75, 0.5, 8.0, 30.0, -45.0, 0.0, 0.4),

@@ -2,33 +2,19 @@
 
 import json
 import os
-import subprocess
-import sys
 from pathlib import Path
 
 import nbformat
 import papermill
 import pytest
+from _helpers import KERNEL, ROOT, ensure_kernel
 
 from processing.errors import SurveyError
 from processing.workflow import REPORT_NOTEBOOK, run_report
 
-ROOT = Path(__file__).resolve().parents[1]
 NOTEBOOKS = ROOT / "notebooks"  # the notebooks an analyst opens
 PACKAGE_NOTEBOOKS = ROOT / "processing" / "workflow" / "notebooks"  # run by the package (data)
 EXAMPLE = ROOT / "example_surveys" / "realistic_survey.csv"
-KERNEL = "python3"
-
-
-def ensure_kernel():
-    """Install the venv's ``python3`` kernelspec (inside sys.prefix: no global state)."""
-    spec = Path(sys.prefix) / "share" / "jupyter" / "kernels" / KERNEL / "kernel.json"
-    if not spec.is_file() or json.loads(spec.read_text())["argv"][0] != sys.executable:
-        subprocess.run(
-            [sys.executable, "-m", "ipykernel", "install", "--sys-prefix", "--name", KERNEL],
-            check=True,
-            capture_output=True,
-        )
 
 
 @pytest.fixture(scope="module", autouse=True)

@@ -17,15 +17,16 @@ import numpy as np
 import pandas as pd
 import pyogrio
 import pytest
+from _helpers import REAL, ROOT
 
 from processing import correct, write_geopackage
 from processing.errors import FormatError
 from processing.io import read_geopackage, read_survey
 
-REPO = Path(__file__).resolve().parent.parent
+REPO = ROOT
 CARTGPS_EXE = Path(sys.executable).parent / "cartgps"
 EXAMPLE = REPO / "example_surveys" / "realistic_survey.csv"
-R31 = Path(__file__).parent / "data" / "real_surveys" / "geonics_em31_sea_ice" / "041118A.R31"
+R31 = REAL / "geonics_em31_sea_ice" / "041118A.R31"
 
 
 def fixes_layer(tmp_path, survey, name="out.gpkg"):

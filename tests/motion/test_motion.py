@@ -12,18 +12,16 @@ import json
 import os
 import subprocess
 import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import REAL
+from _helpers import ARTIFACTS, REAL
 
 from processing.errors import SurveyError, TooFewFixesError, ValueRangeError
 from processing.motion import MOTION_KINDS, NO_FIX, CartMotionHMM
 from processing.simulation import realistic_survey
 
 EM31 = REAL / "geonics_em31_sea_ice" / "041118A.R31"
-ARTIFACTS = Path(__file__).resolve().parents[1] / "artifacts"
 
 NO_JIT_SCRIPT = """
 import json, numpy as np

@@ -255,7 +255,7 @@ def test_geopackage_through_stdin(tmp_path):
 
 
 def test_geonics_readings_near_a_damaged_sentence_are_kept_and_say_why(tmp_path):
-    from test_readers import em31_reading, gga, logger_records, write_r31
+    from _helpers import em31_reading, gga, logger_records, write_r31
 
     bad = gga("181548.00", "4530.00200")
     bad = bad[:-2] + ("00" if not bad.endswith("00") else "11")

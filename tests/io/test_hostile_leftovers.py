@@ -13,6 +13,7 @@ import numpy as np
 import pandas as pd
 import pyogrio
 import pytest
+from _helpers import REAL, ROOT
 
 from processing import correct, read_survey, write_geopackage
 from processing.cli import main
@@ -20,9 +21,8 @@ from processing.errors import ColumnError, SurveyError
 from processing.io import read_geopackage
 from processing.workflow import run_report
 
-ROOT = Path(__file__).resolve().parents[1]
 EXAMPLE = ROOT / "example_surveys" / "realistic_survey.csv"
-G858 = Path(__file__).resolve().parent / "data" / "real_surveys" / "g858_gradiometer_grid"
+G858 = REAL / "g858_gradiometer_grid"
 G858 = G858 / "Mag_ex1.dat"
 
 

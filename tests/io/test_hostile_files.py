@@ -21,7 +21,7 @@ import numpy as np
 import pandas as pd
 import pyogrio
 import pytest
-from conftest import ROOT
+from _helpers import ROOT
 
 CARTGPS = str(Path(sys.executable).with_name("cartgps"))
 EXAMPLE = ROOT / "example_surveys" / "realistic_survey.csv"

@@ -316,7 +316,7 @@ def test_process_summary_names_the_roles(tmp_path, capsys):
 
 def test_real_files_keep_their_roles():
     """The committed real files read as before: no new ambiguity from the looser matching."""
-    from conftest import REAL
+    from _helpers import REAL
 
     g858 = read_survey(REAL / "g858_gradiometer_grid" / "Mag_ex1.dat")
     assert g858.roles == {"easting": "X", "northing": "Y"}

@@ -2,54 +2,10 @@
 
 import numpy as np
 import pytest
-from scipy import signal
+from _helpers import brute_linear_predictive, brute_lowpass
 
 from processing import SurveyError
 from processing.positioning import WINDOWS, curvature, linear_predictive, lowpass, window_taps
-
-
-def brute_lowpass(x, k, window):
-    """Loop form of the report's LPF: centred window, shrunk symmetrically at ends and gaps."""
-    x = np.asarray(x, float)
-    out = np.full_like(x, np.nan)
-    for i in range(len(x)):
-        if not np.isfinite(x[i]):
-            continue
-        h = k // 2
-        while h > 0 and (
-            i - h < 0 or i + h >= len(x) or not np.all(np.isfinite(x[i - h : i + h + 1]))
-        ):
-            h -= 1
-        n = 2 * h + 1
-        w = {
-            "rectangular": np.ones(n),
-            "triangular": signal.windows.triang(n),
-            "hamming": np.hamming(n) if n > 1 else np.ones(1),
-        }[window]
-        out[i] = np.dot(w / w.sum(), x[i - h : i + h + 1])
-    return out
-
-
-def brute_linear_predictive(x, k):
-    """Loop form of section 3.1.2: LS line through the current and previous k points."""
-    x = np.asarray(x, float)
-    out = np.full_like(x, np.nan)
-    start = 0
-    for i in range(len(x)):
-        if not np.isfinite(x[i]):
-            start = i + 1
-            continue
-        lo = max(start, i - k)
-        m = np.arange(lo, i + 1, dtype=float)
-        z = x[lo : i + 1]
-        if len(m) < 3:
-            out[i] = x[i]
-            continue
-        # alpha0 = COV[m, z] / var(m), beta0 = mean(z) - alpha0 mean(m)  (the report's formulas)
-        alpha = np.mean((m - m.mean()) * (z - z.mean())) / np.var(m)
-        beta = z.mean() - alpha * m.mean()
-        out[i] = alpha * i + beta
-    return out
 
 
 @pytest.fixture

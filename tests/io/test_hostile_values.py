@@ -5,13 +5,12 @@ exit status 2 and one message naming the file, the line or column, the rule and
 the fix: no traceback, nothing written.
 """
 
-from pathlib import Path
-
 import numpy as np
 import pandas as pd
 import pyogrio
 import pyproj
 import pytest
+from _helpers import REAL
 
 from processing.cli import main
 from processing.io import read_survey
@@ -315,8 +314,6 @@ def test_utm_zone_far_from_an_nmea_log(tmp_path, capsys):
 
 def test_utm_zone_far_from_a_geonics_log(tmp_path, capsys):
     # the real EM31 sea-ice survey lies at 64.4° W (zone 20N)
-    source = (
-        Path(__file__).parent / "data" / "real_surveys" / "geonics_em31_sea_ice" / "041118A.R31"
-    )
+    source = REAL / "geonics_em31_sea_ice" / "041118A.R31"
     out = tmp_path / "out.gpkg"
     refused(capsys, ["correct", source, "--crs", "EPSG:32633", "--out", out], "EPSG:32620")

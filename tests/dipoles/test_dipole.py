@@ -12,7 +12,7 @@ import textwrap
 
 import numpy as np
 import pytest
-from dipole_common import FIELD, TABLE_1, unit_axis
+from _helpers import FIELD, TABLE_1, unit_axis
 
 from processing.dipoles import (
     EMI_PARAMETERS,

@@ -5,11 +5,9 @@ report), coverage of the true values by the reported uncertainties, the report's
 Fig. 8 example, and model selection between one and several dipoles.
 """
 
-from pathlib import Path
-
 import numpy as np
 import pytest
-from dipole_common import EMI_HEIGHT, FIELD, MAG_HEIGHT, TABLE_1, report_grid, unit_axis
+from _helpers import DATA, EMI_HEIGHT, FIELD, MAG_HEIGHT, TABLE_1, report_grid, unit_axis
 from scipy.interpolate import griddata
 
 from processing import dipoles
@@ -435,7 +433,7 @@ def test_fit_seeded_keeps_no_cancelling_magnetic_pair():
     # dipole and the seeded one two large opposite moments, each predicting 15 times the
     # largest datum, and a 25 A·m² target. Fitting offsets from a local origin avoids the
     # pair; the cancelling rule itself is checked above.
-    saved = np.load(Path(__file__).parent / "data" / "cancelling_mag_group.npz")
+    saved = np.load(DATA / "cancelling_mag_group.npz")
     sensors = (saved["easting"], saved["northing"], saved["upward"])
     data = saved["data"]
     options = dict(
