@@ -203,7 +203,7 @@ def _cmd_correct(args):
 def _cmd_process(args):
     from .io._export import write_geopackage
     from .io._readers import read_survey
-    from .workflow._pipeline import process_survey
+    from .workflow import process_survey
 
     # one file, or one stream (a pipe as /dev/stdin, a character device), is one survey
     named = Path(args.survey[0])

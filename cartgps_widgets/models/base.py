@@ -36,7 +36,7 @@ class WorkbenchState(HasTraits):
     anomalies : pandas.DataFrame or None
         Picked anomalies of the dipole step.
     fits : pandas.DataFrame or None
-        Dipole fits, one row per dipole (:func:`processing.workflow.fits_table`).
+        Dipole fits, one row per dipole (:func:`processing.anomalies.fits_table`).
     """
 
     survey = Any(None, allow_none=True)

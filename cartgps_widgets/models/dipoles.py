@@ -2,25 +2,34 @@
 
 from __future__ import annotations
 
-import numpy as np
-from traitlets import Any, Dict, Float, Int, Unicode
+from dataclasses import replace
 
-from processing.anomalies import guess_channels
+import numpy as np
+from traitlets import Any, Dict, Float, Int, Unicode, observe, validate
+
+from processing.anomalies import AnomalySettings, guess_channels
 from processing.errors import SurveyError
 
 from .base import PanelModel
 
-__all__ = ["DipolesModel", "ALL"]
+__all__ = ["DipolesModel", "ALL", "FIT_SETTINGS"]
 
 #: ``selection`` value that fits every anomaly.
 ALL = -1
+#: The :class:`processing.anomalies.AnomalySettings` fields this panel tunes, as traits
+#: of the same names (those ``process_survey`` takes as arguments, but the spacing,
+#: which is the gridding panel's).
+FIT_SETTINGS = ("fit_radius", "max_extra", "n_sigma", "residual_rounds", "sweeps")
+# the fields that change the picks, not only the fits
+_PICK_SETTINGS = ("fit_radius", "n_sigma")
+_DEFAULTS = AnomalySettings()
 
 
 class DipolesModel(PanelModel):
-    """Pick anomalies and fit dipoles with :func:`processing.workflow.fit_anomalies`.
+    """Pick anomalies and fit dipoles with :func:`processing.anomalies.fit_anomalies`.
 
     The step of :func:`processing.workflow.process_survey`, on the grids the
-    gridding panel made: picks by :func:`processing.workflow.pick_anomalies` on the
+    gridding panel made: picks by :func:`processing.anomalies.pick_anomalies` on the
     level-removed grid, then the pipeline's grouped, weighted, backfitted joint fits
     with their residual rounds, dedupe and close-fit refit. The panel holds no
     science of its own: with the same parameters it gives the report's fits. Fitting
@@ -35,12 +44,16 @@ class DipolesModel(PanelModel):
         Sensor heights above ground (m).
     field_inclination, field_declination : float or None
         Earth's field direction (degrees), for the magnetic channel.
+    fit_radius, max_extra, n_sigma, residual_rounds, sweeps
+        The :class:`processing.anomalies.AnomalySettings` fields of those names
+        (:attr:`settings`); a value out of range raises its ValueRangeError. A change
+        clears the fits (and, for ``fit_radius`` and ``n_sigma``, the picks).
     selection : int
         Row of ``anomalies`` to fit, or :data:`ALL`.
     anomalies : pandas.DataFrame or None
         The picks: ``kind``, ``channel``, ``anomaly_id``, ``easting``, ``northing``, ``value``.
     fits : pandas.DataFrame or None
-        One row per fitted dipole (:func:`processing.workflow.fits_table`).
+        One row per fitted dipole (:func:`processing.anomalies.fits_table`).
     windows : dict
         Per fitted anomaly row: ``(easting, northing, data, model)`` of its window.
 
@@ -49,6 +62,8 @@ class DipolesModel(PanelModel):
     >>> m = DipolesModel(emi_channel="EM61")
     >>> m.get_state()["emi_height"]
     0.4
+    >>> DipolesModel(fit_radius=1.2).settings.window_radius("mag")
+    1.5
     """
 
     parameters = (
@@ -67,6 +82,11 @@ class DipolesModel(PanelModel):
     mag_height = Float(0.3)
     field_inclination = Float(None, allow_none=True)
     field_declination = Float(None, allow_none=True)
+    fit_radius = Float(_DEFAULTS.fit_radius)
+    max_extra = Int(_DEFAULTS.max_extra)
+    n_sigma = Float(_DEFAULTS.n_sigma)
+    residual_rounds = Int(_DEFAULTS.residual_rounds)
+    sweeps = Int(_DEFAULTS.sweeps)
     selection = Int(ALL)
     anomalies = Any(None, allow_none=True)
     fits = Any(None, allow_none=True)
@@ -76,6 +96,24 @@ class DipolesModel(PanelModel):
         super().__init__(shared, **kwargs)
         self.shared.observe(self._survey_changed, names="survey")
         self._survey_changed(None)
+
+    @property
+    def settings(self):
+        """The :class:`processing.anomalies.AnomalySettings` of this panel's traits."""
+        return AnomalySettings(**{name: getattr(self, name) for name in FIT_SETTINGS})
+
+    @validate(*FIT_SETTINGS)
+    def _check_setting(self, proposal):
+        # the settings object's own check, so the panel refuses what process_survey refuses
+        replace(self.settings, **{proposal["trait"].name: proposal["value"]})
+        return proposal["value"]
+
+    @observe(*FIT_SETTINGS)
+    def _setting_changed(self, change):
+        if change["name"] in _PICK_SETTINGS:
+            self._picks = {}
+            self.anomalies = None
+        self.fits, self.windows = None, {}
 
     def _survey_changed(self, change):
         # the full pick tables of find(), by channel, for fit_anomalies
@@ -132,7 +170,7 @@ class DipolesModel(PanelModel):
         """
         import pandas as pd
 
-        from processing.workflow import levelled_readings, pick_anomalies
+        from processing.anomalies import levelled_readings, pick_anomalies
 
         with self.task("picking anomalies"):
             survey = self.shared.require_survey()
@@ -143,7 +181,7 @@ class DipolesModel(PanelModel):
                 _, noise = levelled_readings(
                     survey, correction.easting, correction.northing, channel
                 )
-                found = pick_anomalies(kind, channel, grid, noise)
+                found = pick_anomalies(kind, channel, grid, noise, settings=self.settings)
                 self._picks[channel] = found
                 picks.append(
                     found[["kind", "channel", "anomaly_id", "easting", "northing", "value"]]
@@ -155,8 +193,8 @@ class DipolesModel(PanelModel):
         return self.anomalies
 
     def _fit_channel(self, kind, channel, height, survey, correction, progress):
-        """:func:`processing.workflow.fit_anomalies` of one channel with this panel's values."""
-        from processing.workflow import fit_anomalies, levelled_readings
+        """:func:`processing.anomalies.fit_anomalies` of one channel with this panel's values."""
+        from processing.anomalies import fit_anomalies, levelled_readings
 
         east, north = correction.easting, correction.northing
         clean, noise = levelled_readings(survey, east, north, channel)
@@ -172,6 +210,7 @@ class DipolesModel(PanelModel):
             line=survey.get("line"),
             field_inclination=self.field_inclination,
             field_declination=self.field_declination,
+            settings=self.settings,
             picks=self._picks[channel],
             progress=progress,
         )
@@ -202,7 +241,7 @@ class DipolesModel(PanelModel):
         """
         import pandas as pd
 
-        from processing.workflow import fits_table
+        from processing.anomalies import fits_table
 
         if self.anomalies is None:
             self.find()

@@ -3,8 +3,9 @@
 from __future__ import annotations
 
 import numpy as np
-from traitlets import Any, Float, List, Unicode, observe
+from traitlets import Any, Float, List, Unicode, observe, validate
 
+from processing.anomalies import DEFAULT_MAX_DISTANCE, AnomalySettings
 from processing.errors import SurveyError
 
 from .base import PanelModel
@@ -15,8 +16,8 @@ __all__ = ["GriddingModel"]
 class GriddingModel(PanelModel):
     """Grid a channel as :func:`processing.workflow.process_survey` does.
 
-    The readings are levelled by :func:`processing.workflow.levelled_readings` and
-    gridded by :func:`processing.workflow.grid_channel`, so with the same settings
+    The readings are levelled by :func:`processing.anomalies.levelled_readings` and
+    gridded by :func:`processing.anomalies.grid_channel`, so with the same settings
     the grid is the one the report picks and fits on.
 
     Traits
@@ -26,7 +27,8 @@ class GriddingModel(PanelModel):
     channels : list of str
         The survey's channels.
     spacing : float
-        Cell size (m).
+        Cell size (m): the :class:`processing.anomalies.AnomalySettings` field of that
+        name (:attr:`settings`); a value out of range raises its ValueRangeError.
     method : str
         Interpolation (:data:`processing.anomalies.GRID_METHODS`).
     max_distance : float or None
@@ -50,9 +52,9 @@ class GriddingModel(PanelModel):
 
     channel = Unicode("")
     channels = List(Unicode())
-    spacing = Float(0.1)
+    spacing = Float(AnomalySettings().spacing)
     method = Unicode("linear")
-    max_distance = Float(0.5, allow_none=True)
+    max_distance = Float(DEFAULT_MAX_DISTANCE, allow_none=True)
     grid = Any(None, allow_none=True)
 
     def __init__(self, shared=None, **kwargs):
@@ -67,6 +69,16 @@ class GriddingModel(PanelModel):
             self.channel = self.channels[0]
         self.grid = None
 
+    @property
+    def settings(self):
+        """The :class:`processing.anomalies.AnomalySettings` of this panel's traits."""
+        return AnomalySettings(spacing=self.spacing)
+
+    @validate("spacing")
+    def _check_spacing(self, proposal):
+        AnomalySettings(spacing=proposal["value"])  # its own check, as process_survey's
+        return proposal["value"]
+
     @observe("method")
     def _check_method(self, change):
         from processing.anomalies import GRID_METHODS
@@ -79,7 +91,7 @@ class GriddingModel(PanelModel):
 
     def grid_channel(self, channel):
         """Grid ``channel`` with this panel's settings into ``shared.grids``; return the grid."""
-        from processing.workflow import grid_channel, levelled_readings
+        from processing.anomalies import grid_channel, levelled_readings
 
         survey = self.shared.require_survey()
         correction = self.shared.require_correction()
@@ -89,7 +101,7 @@ class GriddingModel(PanelModel):
             east,
             north,
             clean,
-            spacing=self.spacing,
+            settings=self.settings,
             method=self.method,
             max_distance=self.max_distance,
             crs=survey.crs,

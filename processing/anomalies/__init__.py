@@ -1,5 +1,11 @@
-"""Gridding, anomaly picking and levels, and sensor-channel guessing."""
+"""Gridding, picking, levels, grouping, data weights, backfitting, selection and the fits.
 
+:func:`fit_anomalies` is the one anomaly-fitting path (``cartgps process``, the report and
+the dipoles panel); :class:`AnomalySettings` holds its tuned values. Conventions (axes,
+units, progress): ``docs/conventions.md``.
+"""
+
+from ._backfit import backfit_channel
 from ._channels import (
     EMI_WORDS,
     MAG_WORDS,
@@ -7,13 +13,19 @@ from ._channels import (
     SensorChannels,
     guess_channels,
 )
+from ._fitting import AnomalyFits, fit_anomalies, fits_table, refit_close
 from ._gridding import (
     DEFAULT_MAX_DISTANCE,
     GRID_METHODS,
     NODATA,
     Grid,
     grid,
+    grid_channel,
 )
+from ._grouping import group_labels, join_picks, link_picks, pick_anomalies
+from ._levels import levelled_readings, remove_level
+from ._selection import dedupe, keep_strong
+from ._settings import AnomalySettings
 from ._targets import (
     DEFAULT_N_SIGMA,
     DEFAULT_SEPARATION,
@@ -25,6 +37,7 @@ from ._targets import (
     pick,
     robust_threshold,
 )
+from ._weights import data_errors
 
 __all__ = [
     "GRID_METHODS",
@@ -32,6 +45,7 @@ __all__ = [
     "NODATA",
     "Grid",
     "grid",
+    "grid_channel",
     "DEFAULT_N_SIGMA",
     "DEFAULT_SEPARATION",
     "PAIR_DISTANCE",
@@ -46,4 +60,19 @@ __all__ = [
     "NOT_MAG_WORDS",
     "SensorChannels",
     "guess_channels",
+    "AnomalySettings",
+    "levelled_readings",
+    "remove_level",
+    "data_errors",
+    "group_labels",
+    "link_picks",
+    "join_picks",
+    "pick_anomalies",
+    "dedupe",
+    "keep_strong",
+    "backfit_channel",
+    "refit_close",
+    "AnomalyFits",
+    "fit_anomalies",
+    "fits_table",
 ]

@@ -17,8 +17,9 @@ import numpy as np
 
 from .._validation import MAX_GRID_CELLS, check_grid_area
 from ..errors import SurveyError
+from ._settings import settings_or_default
 
-__all__ = ["GRID_METHODS", "DEFAULT_MAX_DISTANCE", "NODATA", "Grid", "grid"]
+__all__ = ["GRID_METHODS", "DEFAULT_MAX_DISTANCE", "NODATA", "Grid", "grid", "grid_channel"]
 
 #: Interpolation methods of :func:`grid` (those of :func:`scipy.interpolate.griddata`).
 GRID_METHODS = ("linear", "nearest", "cubic")
@@ -212,4 +213,53 @@ def grid(
         crs=crs,
         channel=channel,
         parameters={"method": method, "max_distance": max_distance, "spacing": float(spacing)},
+    )
+
+
+def grid_channel(
+    easting,
+    northing,
+    clean,
+    *,
+    settings=None,
+    method="linear",
+    max_distance=DEFAULT_MAX_DISTANCE,
+    crs=None,
+    channel="values",
+):
+    """Grid a channel's levelled readings as the pipeline does, at ``settings.spacing``.
+
+    Parameters
+    ----------
+    easting, northing : ndarray
+        Corrected positions (m).
+    clean : ndarray
+        Levelled readings from :func:`processing.anomalies.levelled_readings`; NaN rows
+        are left out.
+    settings : AnomalySettings, optional
+        Its ``spacing`` is the cell size (m); None: the defaults.
+    method : str
+        Interpolation (:data:`GRID_METHODS`).
+    max_distance : float or None
+        Mask cells farther than this (m) from every datum.
+    crs : pyproj.CRS, optional
+        Carried to the grid.
+    channel : str
+        Channel name, carried to the grid.
+
+    Returns
+    -------
+    Grid
+    """
+    settings = settings_or_default(settings)
+    ok = np.isfinite(easting) & np.isfinite(northing) & np.isfinite(clean)
+    return grid(
+        easting[ok],
+        northing[ok],
+        clean[ok],
+        spacing=settings.spacing,
+        method=method,
+        max_distance=max_distance,
+        crs=crs,
+        channel=channel,
     )

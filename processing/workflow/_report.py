@@ -141,7 +141,7 @@ def plan_report(
         Earth's field direction (degrees). Without both, the magnetic channel is
         gridded but not fitted.
     spacing : float, optional
-        Grid cell size (m); None: :data:`processing.workflow.DEFAULT_SPACING`.
+        Grid cell size (m); None: process_survey's default (``AnomalySettings().spacing``).
     antenna_height : float, optional
         GPS antenna height above the ground point (m); None: no tilt correction.
 
@@ -160,7 +160,7 @@ def plan_report(
     The magnetic channel `MAG` is gridded but not fitted: ...
     """
     from ..anomalies._channels import guess_channels
-    from ._pipeline import DEFAULT_SPACING, process_survey
+    from ._pipeline import process_survey
 
     defaults = inspect.signature(process_survey).parameters
     notes, dropped = [], []
@@ -225,7 +225,7 @@ def plan_report(
         mag_height=defaults["mag_height"].default if mag_height is None else mag_height,
         field_inclination=field_inclination,
         field_declination=field_declination,
-        spacing=DEFAULT_SPACING if spacing is None else spacing,
+        spacing=defaults["spacing"].default if spacing is None else spacing,
         antenna_height=antenna_height,
         grid_only=grid_only,
         notes=tuple(notes),
@@ -254,7 +254,8 @@ def process(survey, plan, *, progress=None):
     """
     from ..anomalies._gridding import grid
     from ..positioning._correction import correct
-    from ._pipeline import ProcessResult, process_survey, remove_level
+    from ..anomalies import remove_level
+    from ._pipeline import ProcessResult, process_survey
 
     arguments = plan.process_arguments()
     if plan.emi_channel is not None or plan.mag_channel is not None:

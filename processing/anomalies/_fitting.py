@@ -1,0 +1,299 @@
+"""One channel's anomalies fitted with dipoles: :func:`fit_anomalies`, the one fitting path.
+
+:func:`processing.workflow.process_survey`, the report and the dipoles panel all call
+it. Lengths in metres, data in the instrument's unit (``docs/conventions.md``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import pandas as pd
+
+from ..dipoles import cancelling, refine_joint
+from ._backfit import backfit_channel, model_near, window
+from ._gridding import grid as make_grid
+from ._grouping import group_labels, join_picks, pick_anomalies
+from ._selection import dedupe, distances_to, fit_position, is_physical, nearest_point
+from ._settings import settings_or_default
+from ._targets import pick
+from ._weights import data_errors
+
+__all__ = ["AnomalyFits", "fit_anomalies", "fits_table", "refit_close"]
+
+
+def fits_table(rows):
+    """Tidy one row per dipole from a list of (meta, DipoleFit, n_dipoles) tuples.
+
+    Columns: ``kind``, ``channel``, ``group_id``, ``n_dipoles``, ``target_easting``,
+    ``target_northing``, ``depth`` (m), the model parameters and their 1-σ
+    uncertainties (``<name>_sd``), ``misfit``, ``coherence``, ``n_points``,
+    ``m2_m1`` (EMI) and ``converged``; any other key of ``meta`` (e.g.
+    ``anomaly_id``, ``reliable``) becomes a column too.
+    """
+    records = []
+    for meta, fit, n_dipoles in rows:
+        rec = dict(meta)
+        rec["n_dipoles"] = n_dipoles
+        for name, value in fit.parameters.items():
+            rec[name] = float(value)
+        for name, value in fit.uncertainties.items():
+            rec[f"{name}_sd"] = float(value)
+        rec.update(
+            misfit=float(fit.misfit),
+            coherence=float(fit.coherence),
+            n_points=int(fit.n_points),
+            m2_m1=float(fit.m2_m1) if fit.m2_m1 is not None else np.nan,
+            converged=bool(fit.converged),
+        )
+        records.append(rec)
+    return pd.DataFrame.from_records(records)
+
+
+@dataclass(eq=False)
+class AnomalyFits:
+    """What :func:`fit_anomalies` made of one channel.
+
+    Attributes
+    ----------
+    picks : pandas.DataFrame
+        Every pick (:func:`processing.anomalies.pick_anomalies`), those of the residual
+        rounds included.
+    rows : list of tuple
+        ``(meta, DipoleFit, n_dipoles)`` per kept dipole, for :func:`fits_table`.
+    level : ndarray
+        Level (data units, per datum) removed on top of the levelled readings.
+    radius : float
+        The fit window radius (m).
+    """
+
+    picks: pd.DataFrame
+    rows: list
+    level: np.ndarray
+    radius: float
+
+    @property
+    def fits(self):
+        """The fits as a table (:func:`fits_table`)."""
+        return fits_table(self.rows)
+
+
+def refit_close(kind, east, north, height, clean, level, fits, *, radius, sd, fit_kwargs, settings):
+    """Refit fits closer than ``settings.close_distance`` together, with the joint position search.
+
+    A close pair fitted within its group often ends with the stronger target's
+    dipole between the two and the weaker one off to the side; the search of
+    :func:`processing.dipoles.refine_joint` (``search=True``) moves both over
+    position grids with their linear parts solved jointly, on the data within
+    ``radius`` of them minus every other fit's model. Chains of more than
+    ``settings.close_max`` fits are left as they are (the search grows as their
+    square), and so is a refit that turns separate fits into a cancelling pair
+    (:func:`processing.dipoles.cancelling`).
+
+    Parameters
+    ----------
+    kind : {"emi", "mag"}
+        Channel kind.
+    east, north : ndarray
+        Data positions (m), every survey row.
+    height : float
+        Sensor height (m).
+    clean, level : ndarray
+        Levelled readings and the level removed on top of them (data units, per row).
+    fits : list of DipoleFit
+        The fits of the channel.
+    radius : float
+        Fit window radius (m).
+    sd : ndarray
+        Standard deviation per datum (:func:`processing.anomalies.data_errors`), used
+        when ``settings.weighted(kind)``.
+    fit_kwargs : dict
+        Further arguments of :func:`processing.dipoles.refine_joint` (bounds, field).
+    settings : AnomalySettings
+
+    Returns
+    -------
+    list of DipoleFit
+        ``fits`` with each refitted close set replaced, in the given order.
+    """
+    if len(fits) < 2:
+        return list(fits)
+    ok = np.isfinite(east) & np.isfinite(north) & np.isfinite(clean)
+    points = np.array([fit_position(f) for f in fits])
+    labels = group_labels(points[:, 0], points[:, 1], 0.5 * settings.close_distance)
+    out = list(fits)
+    for g in np.unique(labels):
+        members = np.flatnonzero(labels == g)
+        if not 2 <= members.size <= settings.close_max:
+            continue
+        index = window(east, north, ok, points[members], radius)
+        if index.size < settings.min_window_points:
+            continue
+        others = [f for j, f in enumerate(fits) if j not in members]
+        data = (
+            clean[index]
+            - level[index]
+            - model_near(others, east, north, height, index, settings.model_reach)
+        )
+        flat = (east[index], north[index], np.full(index.size, float(height)))
+        before = [fits[j] for j in members]
+        joint = refine_joint(
+            kind,
+            *flat,
+            data,
+            before,
+            noise=sd[index] if settings.weighted(kind) else None,
+            search=True,
+            **fit_kwargs,
+        )
+        if cancelling(joint, *flat, data) and not cancelling(before, *flat, data):
+            continue  # two dipoles with large opposite moments: keep the separate fits
+        for j, fit in zip(members, joint, strict=True):
+            out[j] = fit
+    return out
+
+
+def fit_anomalies(
+    kind,
+    channel,
+    easting,
+    northing,
+    clean,
+    noise,
+    grid,
+    *,
+    height,
+    line=None,
+    field_inclination=None,
+    field_declination=None,
+    settings=None,
+    picks=None,
+    progress=None,
+):
+    """Pick one channel and fit its anomalies with dipoles: the fitting of ``cartgps process``.
+
+    The picks are grouped (windows that overlap); each datum is weighted by
+    :func:`processing.anomalies.data_errors` (``settings.weighted(kind)``); every group
+    is fitted jointly and backfitted ``settings.sweeps`` times with the background
+    level re-estimated per line (:func:`processing.anomalies.backfit_channel`);
+    ``settings.residual_rounds`` times the residual is picked for missed targets, which
+    join their nearest group; fits at a depth bound or within
+    ``settings.dedupe_distance`` of a stronger one are dropped; last, close fits are
+    refitted together (:func:`refit_close`, ``settings.refits_close(kind)``).
+
+    Parameters
+    ----------
+    kind : {"emi", "mag"}
+        Channel kind.
+    channel : str
+        Channel name.
+    easting, northing : ndarray
+        Corrected positions (m), one per survey row.
+    clean, noise
+        From :func:`processing.anomalies.levelled_readings`.
+    grid : Grid
+        The channel's grid (:func:`processing.anomalies.grid_channel`); its spacing is
+        the residual grids'.
+    height : float
+        Sensor height above the ground (m).
+    line : array_like, optional
+        Line label per row, for the per-line level.
+    field_inclination, field_declination : float, optional
+        Earth's field direction (degrees), for a magnetic channel.
+    settings : AnomalySettings, optional
+        The tuned values; None: the defaults.
+    picks : pandas.DataFrame, optional
+        :func:`processing.anomalies.pick_anomalies` of this grid with these settings,
+        when already made.
+    progress : callable, optional
+        Called as ``progress(fraction, message)``.
+
+    Returns
+    -------
+    AnomalyFits
+        Its rows' ``meta`` also has ``anomaly_id`` (the pick nearest the fit),
+        ``offset`` (m from that pick) and ``reliable`` (coherence at least
+        ``settings.min_coherence`` and converged).
+    """
+    settings = settings_or_default(settings)
+    report = progress if callable(progress) else (lambda fraction, message: None)
+    east, north = easting, northing
+    ok = np.isfinite(east) & np.isfinite(north) & np.isfinite(clean)
+    if picks is None:
+        picks = pick_anomalies(kind, channel, grid, noise, settings=settings)
+    found = picks
+    radius = settings.window_radius(kind)
+    report(0.0, f"fitting {len(found)} {channel} anomalies")
+    fit_kwargs = {"bounds": {"depth": settings.depth_bounds}}
+    if kind == "mag":
+        fit_kwargs.update(field_inclination=field_inclination, field_declination=field_declination)
+    sd = np.full(clean.shape, np.nan)
+    sd[ok] = data_errors(grid, east[ok], north[ok], noise, settings.position_error(kind))
+    state = ((), 0.0)
+    for round_ in range(1 + settings.residual_rounds):
+        state = backfit_channel(
+            kind,
+            east,
+            north,
+            height,
+            clean,
+            found,
+            radius=radius,
+            noise=noise,
+            sd=sd,
+            fit_kwargs=fit_kwargs,
+            sweeps=settings.sweeps if round_ == 0 else 1,
+            settings=settings,
+            line=line,
+            start=state,
+        )
+        if round_ == settings.residual_rounds:
+            break
+        # anomalies the fits leave unexplained: unresolved neighbours, missed picks
+        index = np.flatnonzero(ok)
+        residual = clean[index] - state[1][index]
+        residual -= model_near(state[0], east, north, height, index, settings.model_reach)
+        # in units of each datum's error: position-error misfits are not targets
+        zg = make_grid(east[index], north[index], residual / sd[index], spacing=grid.spacing)
+        more = pick(
+            zg, kind=kind, noise=1.0, n_sigma=settings.n_sigma, **settings.pick_options(kind)
+        )
+        if more.empty:
+            break
+        more["anomaly_id"] += int(found.anomaly_id.max()) + 1 if len(found) else 0
+        more["group_id"] = join_picks(found, more, settings.group_distance * radius)
+        found = pd.concat([found, more[found.columns.intersection(more.columns)]])
+        found = found.reset_index(drop=True)
+    points = found[["easting", "northing"]].to_numpy(float)
+    physical = [f for f in state[0] if is_physical(f, settings.depth_bounds)]
+    kept = dedupe(physical, height, settings.dedupe_distance)
+    if settings.refits_close(kind):
+        kept = refit_close(
+            kind,
+            east,
+            north,
+            height,
+            clean,
+            state[1],
+            kept,
+            radius=radius,
+            sd=sd,
+            fit_kwargs=fit_kwargs,
+            settings=settings,
+        )
+        kept = [f for f in kept if is_physical(f, settings.depth_bounds)]
+    nearest = [nearest_point(points, fit) for fit in kept]
+    groups = found.group_id.to_numpy(int)[nearest] if kept else np.zeros(0, int)
+    rows = []
+    for fit, pick_index, group in zip(kept, nearest, groups, strict=True):
+        meta = {
+            "kind": kind,
+            "channel": channel,
+            "anomaly_id": int(found.anomaly_id.iloc[pick_index]),
+            "group_id": int(group),
+            "offset": float(distances_to(points[pick_index : pick_index + 1], fit)[0]),
+            "reliable": bool(fit.coherence >= settings.min_coherence and fit.converged),
+        }
+        rows.append((meta, fit, int(np.sum(groups == group))))
+    return AnomalyFits(found, rows, np.asarray(state[1], float), radius)
