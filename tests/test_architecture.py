@@ -80,7 +80,7 @@ def test_the_checker_sees_the_packages_and_their_imports():
     assert len(MODULES) > 40
     edges = _dependencies()
     assert ("processing.io", "processing.io._readers") in edges
-    assert any(a == "processing.workflow._pipeline" and "dipoles" in b for a, b in edges)
+    assert any(a == "processing.anomalies._fitting" and "dipoles" in b for a, b in edges)
 
 
 def test_no_import_cycles_between_modules():

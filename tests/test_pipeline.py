@@ -1,5 +1,6 @@
-"""Tests of processing.workflow._pipeline and processing.anomalies._targets: picking, lobe merging,
-fits with uncertainties. benchmarks/bench_targets.py scores the fits on held-out surveys."""
+"""Tests of process_survey and processing.anomalies' picking: lobe merging, fits with
+uncertainties. The steps (grouping, dedupe, refit, settings) are in test_anomaly_steps.py;
+benchmarks/bench_targets.py scores the fits on held-out surveys."""
 
 import numpy as np
 import pandas as pd
@@ -161,100 +162,3 @@ def test_close_pair_and_deep_neighbour_are_each_fitted():
     # the weaker member of the EMI pair needs the joint position search of the
     # close fits (within the group it ends 0.3-0.5 m off)
     assert hits(result, sim.targets, "emi").all()
-
-
-# ---- grouping and dedupe -------------------------------------------------------------
-
-
-def _groups_brute_force(easting, northing, radius):
-    """The O(n²) union loop the grouping replaced: the reference partition."""
-    n = len(easting)
-    group = np.arange(n)
-    for i in range(n):
-        for j in range(i + 1, n):
-            if np.hypot(easting[i] - easting[j], northing[i] - northing[j]) < 2 * radius:
-                group[group == group[j]] = group[i]
-    return group
-
-
-def _partition(labels):
-    return {frozenset(np.flatnonzero(labels == g).tolist()) for g in np.unique(labels)}
-
-
-def test_groups_are_the_brute_force_partition():
-    from processing.workflow._pipeline import _groups
-
-    rng = np.random.default_rng(4)
-    for trial in range(40):
-        n = int(rng.integers(0, 60))
-        east = 500000.0 + rng.uniform(0, 10, n)
-        north = 4400000.0 + rng.uniform(0, 6, n)
-        if trial % 4 == 0 and n > 1:  # ties: points exactly 2 radius apart stay apart
-            east[1], north[1] = east[0] + 1.0, north[0]
-        radius = float(rng.uniform(0.1, 1.0)) if trial % 4 else 0.5
-        labels = _groups(east, north, radius)
-        assert labels.shape == (n,)
-        assert _partition(labels) == _partition(_groups_brute_force(east, north, radius))
-        # numbered 0, 1, ... in the order of each group's first pick
-        first = [int(labels[k]) for k in sorted(np.unique(labels, return_index=True)[1])]
-        assert first == list(range(len(first)))
-
-
-def _emi_fit(easting, northing, depth, m1):
-    """A DipoleFit of an EMI target at the given position (m) and strength (mV·m⁶)."""
-    from processing.dipoles import DipoleFit
-
-    parameters = dict(
-        target_easting=easting,
-        target_northing=northing,
-        depth=depth,
-        m1=m1,
-        m2=2.0 * m1,
-        inclination=90.0,
-        azimuth=0.0,
-    )
-    return DipoleFit(
-        "emi",
-        parameters,
-        {name: 0.01 for name in parameters},
-        np.eye(len(parameters)),
-        tuple(parameters),
-        misfit=0.1,
-        coherence=0.95,
-        n_points=100,
-        m2_m1=2.0,
-        converged=True,
-        n_starts=1,
-        cost=1.0,
-    )
-
-
-def test_dedupe_keeps_the_stronger_of_two_close_fits_in_order():
-    from processing.workflow._pipeline import DEDUPE_DISTANCE, _dedupe
-
-    weak, strong = _emi_fit(10.0, 5.0, 0.5, 2.0), _emi_fit(10.2, 5.0, 0.5, 8.0)
-    far = _emi_fit(12.0, 5.0, 0.5, 1.0)
-    assert 0.2 < DEDUPE_DISTANCE
-    assert _dedupe([weak, strong, far], 0.4) == [strong, far]
-    # a deeper dipole of the same moment gives less signal: the shallow one is the target
-    shallow, deep = _emi_fit(10.0, 5.0, 0.3, 5.0), _emi_fit(10.1, 5.1, 0.9, 5.0)
-    assert _dedupe([deep, shallow], 0.4) == [shallow]
-
-
-def test_dedupe_keeps_fits_farther_apart_than_its_distance():
-    from processing.workflow._pipeline import _dedupe
-
-    fits = [_emi_fit(0.0, 0.0, 0.5, 5.0), _emi_fit(0.4, 0.0, 0.5, 9.0)]
-    assert _dedupe(fits, 0.4, distance=0.3) == fits
-    assert _dedupe(fits, 0.4, distance=0.5) == [fits[1]]
-    assert _dedupe([], 0.4) == []
-
-
-def test_dedupe_is_greedy_from_the_strongest():
-    # A chain strong - middle - weak, 0.25 m steps: the middle is within 0.3 m of the
-    # strong fit and goes; the weak one is 0.5 m from it, and the dropped middle
-    # removes nothing, so it stays.
-    from processing.workflow._pipeline import _dedupe
-
-    strong, middle, weak = (_emi_fit(0.25 * k, 0.0, 0.5, m) for k, m in enumerate((9, 5, 2)))
-    assert _dedupe([weak, middle, strong], 0.4, distance=0.3) == [weak, strong]

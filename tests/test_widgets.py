@@ -204,6 +204,29 @@ def test_dipoles_find_and_fit_one(wb):
     assert np.corrcoef(data, model)[0, 1] > 0.9
 
 
+def test_panel_fit_parameters_are_the_anomaly_settings(wb):
+    from processing.anomalies import AnomalySettings
+    from processing.errors import ValueRangeError
+
+    wb.filters.method = "lpf"
+    d, g = wb.dipoles, wb.gridding
+    d.mag_channel = ""
+    picked = d.find()
+    assert d.settings == AnomalySettings() and g.settings == AnomalySettings()
+    # the panel refuses what process_survey refuses, with the settings' message
+    with pytest.raises(ValueRangeError, match=r"AnomalySettings\.sweeps must be a whole"):
+        d.sweeps = 0
+    with pytest.raises(ValueRangeError, match=r"AnomalySettings\.spacing must be a finite"):
+        g.spacing = -0.1
+    assert d.sweeps == AnomalySettings().sweeps and g.spacing == AnomalySettings().spacing
+    # a picking setting reaches pick_anomalies: it clears the picks, and a higher
+    # threshold picks fewer anomalies
+    d.n_sigma = 3 * d.n_sigma
+    assert d.anomalies is None and d.fits is None
+    assert d.settings == AnomalySettings(n_sigma=d.n_sigma)
+    assert 0 < len(d.find()) < len(picked)
+
+
 def test_dipoles_need_field_direction(survey):
     d = DipolesModel(WorkbenchState(survey=survey), emi_channel="", mag_channel="MAG")
     with pytest.raises(SurveyError, match="field direction"):

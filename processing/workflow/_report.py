@@ -159,7 +159,7 @@ def plan_report(
     >>> print(plan.notes[2])  # doctest: +ELLIPSIS
     The magnetic channel `MAG` is gridded but not fitted: ...
     """
-    from ..anomalies._channels import guess_channels
+    from ..anomalies import guess_channels
     from ._pipeline import process_survey
 
     defaults = inspect.signature(process_survey).parameters
@@ -252,9 +252,8 @@ def process(survey, plan, *, progress=None):
     processing.workflow.ProcessResult
         ``parameters`` also holds ``antenna_height``, ``grid_only`` and ``notes``.
     """
-    from ..anomalies._gridding import grid
-    from ..positioning._correction import correct
-    from ..anomalies import remove_level
+    from ..anomalies import grid, remove_level
+    from ..positioning import correct
     from ._pipeline import ProcessResult, process_survey
 
     arguments = plan.process_arguments()
