@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..errors import SurveyError, ValueRangeError
+from ..errors import ValueRangeError
 
 __all__ = [
     "check_count",
@@ -135,7 +135,8 @@ def check_positive(name, value, *, allow_none=False, fix=None):
     >>> check_positive("sigma", 0)
     Traceback (most recent call last):
     ...
-    processing.errors.ValueRangeError: sigma must be finite and > 0, got 0. Fix: pass e.g. sigma=0.05.
+    processing.errors.ValueRangeError: sigma must be finite and > 0, got 0. \
+Fix: pass e.g. sigma=0.05.
     """
     if value is None and allow_none:
         return None
@@ -152,15 +153,15 @@ def check_probability(name, value):
     >>> check_probability("p_stay", 1)
     Traceback (most recent call last):
     ...
-    processing.errors.SurveyError: p_stay must be a probability strictly between 0 and 1, got 1. \
-Fix: pass e.g. p_stay=0.9.
+    processing.errors.ValueRangeError: p_stay must be a probability strictly between 0 and 1, \
+got 1. Fix: pass e.g. p_stay=0.9.
     """
     try:
         number = float(value)
     except (TypeError, ValueError):
         number = float("nan")
     if isinstance(value, bool) or not 0 < number < 1:
-        raise SurveyError(
+        raise ValueRangeError(
             f"{name} must be a probability strictly between 0 and 1, got {value!r}",
             fix=f"pass e.g. {name}=0.9",
         )
@@ -191,7 +192,7 @@ def check_count(name, value, minimum=0, *, parity=None, why="", fix=None):
 
     Raises
     ------
-    processing.errors.SurveyError
+    processing.errors.ValueRangeError
 
     Examples
     --------
@@ -200,18 +201,18 @@ def check_count(name, value, minimum=0, *, parity=None, why="", fix=None):
     >>> check_count("order", 5, 0, parity="even")
     Traceback (most recent call last):
     ...
-    processing.errors.SurveyError: order must be even, got 5. Fix: use 4 or 6.
+    processing.errors.ValueRangeError: order must be even, got 5. Fix: use 4 or 6.
     """
     if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < minimum:
         example = max(minimum, 2)
         if parity is not None and example % 2 != (parity == "odd"):
             example += 1
-        raise SurveyError(
+        raise ValueRangeError(
             f"{name} must be a whole number >= {minimum}, got {value!r}",
             fix=fix or f"pass e.g. {name}={example}",
         )
     if parity is not None and value % 2 != (parity == "odd"):
-        raise SurveyError(
+        raise ValueRangeError(
             f"{name} must be {parity}{why}, got {value}", fix=f"use {value - 1} or {value + 1}"
         )
     return int(value)
@@ -227,14 +228,14 @@ def check_realizations(realizations, minimum=1):
     >>> check_realizations(1, minimum=2)
     Traceback (most recent call last):
     ...
-    processing.errors.SurveyError: realizations must be >= 2 (a standard error needs two), \
+    processing.errors.ValueRangeError: realizations must be >= 2 (a standard error needs two), \
 got 1. Fix: pass e.g. realizations=100.
     """
     fix = "pass e.g. realizations=100"
     if isinstance(realizations, (int, np.integer)) and not isinstance(realizations, bool):
         if realizations < minimum:
             why = " (a standard error needs two)" if minimum == 2 else ""
-            raise SurveyError(
+            raise ValueRangeError(
                 f"realizations must be >= {minimum}{why}, got {realizations}", fix=fix
             )
     return check_count("realizations", realizations, minimum, fix=fix)
@@ -277,11 +278,11 @@ index 1. Fix: drop the rows without a valid value first.
     try:
         arr = np.asarray(values, dtype=float)
     except (TypeError, ValueError):
-        raise SurveyError(
+        raise ValueRangeError(
             f"{name} must be numbers", fix=f"pass {name} as a numeric array"
         ) from None
     if ndim is not None and arr.ndim != ndim:
-        raise SurveyError(
+        raise ValueRangeError(
             f"{name} must be a {ndim}-D array, got shape {arr.shape}",
             fix=f"pass one value of {name} per fix",
         )
@@ -310,11 +311,11 @@ impossible events; NaN is not a log-probability.
     try:
         array = np.ascontiguousarray(value, dtype=float)
     except (TypeError, ValueError) as exc:
-        raise SurveyError(
+        raise ValueRangeError(
             f"{name} must be an array of numbers ({exc})", fix=f"pass {name} as a float array"
         ) from None
     if array.ndim != ndim:
-        raise SurveyError(
+        raise ValueRangeError(
             f"{name} must be {ndim}-D, got shape {array.shape}",
             fix="see the shapes in the docstring",
         )
@@ -343,7 +344,7 @@ def check_rotations(name, rotations, *, min_len=1):
     >>> check_rotations("attitude", [0.0, 0.0, 0.0])
     Traceback (most recent call last):
     ...
-    processing.errors.SurveyError: attitude must be a scipy.spatial.transform.Rotation, got \
+    processing.errors.ValueRangeError: attitude must be a scipy.spatial.transform.Rotation, got \
 list. Fix: build it with attitude_from_euler(roll, pitch, heading).
     """
     from scipy.spatial.transform import Rotation
@@ -351,7 +352,7 @@ list. Fix: build it with attitude_from_euler(roll, pitch, heading).
     from ..errors import TooFewFixesError
 
     if not isinstance(rotations, Rotation):
-        raise SurveyError(
+        raise ValueRangeError(
             f"{name} must be a scipy.spatial.transform.Rotation, got {type(rotations).__name__}",
             fix="build it with attitude_from_euler(roll, pitch, heading)",
         )

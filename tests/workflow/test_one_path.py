@@ -5,16 +5,14 @@ The panels (load, segment, filters, grid, fit) and
 parameters; the EMI grid must agree to 1e-6 of its range and every fit to 1 cm.
 """
 
-from pathlib import Path
-
 import numpy as np
 import pytest
+from _helpers import ROOT
 
 from cartgps_widgets.models import WorkbenchModel
 from processing import read_survey
 from processing.workflow import process_survey
 
-ROOT = Path(__file__).resolve().parents[1]
 EXAMPLE = ROOT / "example_surveys" / "realistic_survey.csv"
 PARAMETERS = dict(
     crs="EPSG:32616",

@@ -7,6 +7,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from _helpers import ROOT
 
 import processing
 from cartgps_widgets.models import (
@@ -20,7 +21,6 @@ from cartgps_widgets.models import (
 from processing.errors import SurveyError
 from processing.motion import MOTION_KINDS
 
-ROOT = Path(__file__).resolve().parents[1]
 EXAMPLE = ROOT / "example_surveys" / "realistic_survey.csv"
 REPORT_PARAMETERS = {
     "survey_path",
@@ -202,6 +202,29 @@ def test_dipoles_find_and_fit_one(wb):
     assert 0 in d.windows
     e, n, data, model = d.windows[0]
     assert np.corrcoef(data, model)[0, 1] > 0.9
+
+
+def test_panel_fit_parameters_are_the_anomaly_settings(wb):
+    from processing.anomalies import AnomalySettings
+    from processing.errors import ValueRangeError
+
+    wb.filters.method = "lpf"
+    d, g = wb.dipoles, wb.gridding
+    d.mag_channel = ""
+    picked = d.find()
+    assert d.settings == AnomalySettings() and g.settings == AnomalySettings()
+    # the panel refuses what process_survey refuses, with the settings' message
+    with pytest.raises(ValueRangeError, match=r"AnomalySettings\.sweeps must be a whole"):
+        d.sweeps = 0
+    with pytest.raises(ValueRangeError, match=r"AnomalySettings\.spacing must be a finite"):
+        g.spacing = -0.1
+    assert d.sweeps == AnomalySettings().sweeps and g.spacing == AnomalySettings().spacing
+    # a picking setting reaches pick_anomalies: it clears the picks, and a higher
+    # threshold picks fewer anomalies
+    d.n_sigma = 3 * d.n_sigma
+    assert d.anomalies is None and d.fits is None
+    assert d.settings == AnomalySettings(n_sigma=d.n_sigma)
+    assert 0 < len(d.find()) < len(picked)
 
 
 def test_dipoles_need_field_direction(survey):
