@@ -80,7 +80,7 @@ def write_geopackage(
         Gridded channels: one raster table ``grid_<channel>`` each (and a COG beside).
     fits : pandas.DataFrame, optional
         Dipole fits, one row per dipole with ``target_easting``/``target_northing``
-        (see :func:`processing.workflow.fits_table`): the ``dipole_fits`` layer.
+        (see :func:`processing.anomalies.fits_table`): the ``dipole_fits`` layer.
     anomalies : pandas.DataFrame, optional
         Picked anomalies with ``easting``/``northing``: the ``anomalies`` layer.
     parameters : dict, optional

@@ -120,6 +120,7 @@ def test_read_only_output_folder_is_one_message_before_the_work(mounts, survey, 
     assert list(survey.parent.iterdir()) == [survey]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("command", sorted(WRITES))
 def test_full_disk_is_one_message_and_nothing_is_left(mounts, survey, command):
     folder = mounts("full", "size=64k")

@@ -216,7 +216,7 @@ def test_panel_fit_parameters_are_the_anomaly_settings(wb):
     # the panel refuses what process_survey refuses, with the settings' message
     with pytest.raises(ValueRangeError, match=r"AnomalySettings\.sweeps must be a whole"):
         d.sweeps = 0
-    with pytest.raises(ValueRangeError, match=r"AnomalySettings\.spacing must be a finite"):
+    with pytest.raises(ValueRangeError, match=r"AnomalySettings\.spacing must be finite and > 0"):
         g.spacing = -0.1
     assert d.sweeps == AnomalySettings().sweeps and g.spacing == AnomalySettings().spacing
     # a picking setting reaches pick_anomalies: it clears the picks, and a higher

@@ -55,6 +55,7 @@ def test_report_notebook_is_package_data_kept_once():
     assert len(names) == len(set(names)) >= 5  # one copy of each notebook
 
 
+@pytest.mark.slow
 def test_survey_report(tmp_path):
     out = tmp_path / "report"
     html = run_report(
@@ -167,6 +168,7 @@ def test_workbench_notebook(tmp_path):
     assert "'survey_path'" in str(book.cells[-1].outputs)
 
 
+@pytest.mark.slow
 def test_gps_error_study_notebook(tmp_path):
     out, _ = _run("gps_error_study", tmp_path, realizations=2)
     assert len(list(out.glob("*.png"))) >= 3 and (out / "gps_filter_study.csv").is_file()

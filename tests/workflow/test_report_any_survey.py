@@ -141,6 +141,7 @@ def test_plan_without_channels(tmp_path):
 # ---- papermill on the documented minimum --------------------------------------------------
 
 
+@pytest.mark.slow
 def test_report_minimum_parameters_on_renamed_channels(tmp_path):
     ensure_kernel()
     survey = _example_copy(tmp_path, "other_logger.csv", rename=RENAMED)
