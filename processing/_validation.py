@@ -116,6 +116,8 @@ def check_option(name, value, valid):
 __all__ = [
     "ANTENNA_HEIGHT_RANGE",
     "ANTENNA_OFFSET_LIMIT",
+    "LAG_DISTANCE_LIMIT",
+    "LAG_LIMIT",
     "FIELD_DECLINATION_RANGE",
     "FIELD_INCLINATION_RANGE",
     "GEOPACKAGE_MAX_COLUMNS",
@@ -134,6 +136,11 @@ __all__ = [
 ANTENNA_HEIGHT_RANGE = (0.0, 5.0)
 #: Largest further antenna offset (m) forward, left or up in the cart frame.
 ANTENNA_OFFSET_LIMIT = 5.0
+#: Largest receiver latency (s, either sign): a GNSS receiver's fix is late by a fraction
+#: of a second, rarely more than one.
+LAG_LIMIT = 2.0
+#: Largest along-track shift (m, either sign) for a latency given as a distance.
+LAG_DISTANCE_LIMIT = 5.0
 #: Height (m) of an EMI coil or a magnetometer above the ground on a cart.
 SENSOR_HEIGHT_RANGE = (0.0, 3.0)
 #: Earth's field inclination (degrees, positive down).
@@ -163,6 +170,8 @@ _OPTION = {
     "order": "--order",
     "emi_channel": "--emi-channel",
     "mag_channel": "--mag-channel",
+    "lag": "--lag",
+    "lag_distance": "--lag-distance",
 }
 
 
@@ -240,6 +249,39 @@ def _check_antenna(antenna_height, antenna_offset):
         )
 
 
+def _check_lag(lag, lag_distance, survey=None):
+    """A latency in seconds or in metres (not both), in range; seconds need time stamps."""
+    path = getattr(survey, "source", None)
+    if lag is not None and lag_distance is not None:
+        raise SurveyError(
+            f"{_named('lag')} and {_named('lag_distance')} are both given: a latency is "
+            "either a time or a distance along track",
+            path=path,
+            fix="give --lag SECONDS for time-stamped files, or --lag-distance METRES for "
+            "distance-triggered ones",
+        )
+    for parameter, value, limit, unit, example in (
+        ("lag", lag, LAG_LIMIT, "s", "0.2"),
+        ("lag_distance", lag_distance, LAG_DISTANCE_LIMIT, "m", "0.1"),
+    ):
+        if value is None:
+            continue
+        number = _number(parameter, value)
+        if abs(number) > limit:
+            raise ValueRangeError(
+                f"{_named(parameter)} {number:g} {unit} is beyond ±{limit:g} {unit}, more "
+                "than a GNSS receiver's latency",
+                path=path,
+                fix=f"give it in {unit} (e.g. {_OPTION[parameter]} {example})",
+            )
+    if survey is not None and lag is not None and float(lag) != 0 and survey.get("time") is None:
+        raise SurveyError(
+            f"{_named('lag')} needs time stamps, and the survey has no time column",
+            path=path,
+            fix="name it with --time-col, or give the latency as --lag-distance METRES",
+        )
+
+
 def _check_order(method, order, survey=None):
     if order is None:
         return
@@ -284,14 +326,17 @@ def check_correct_options(
     window="rectangular",
     antenna_height=None,
     antenna_offset=None,
+    lag=None,
+    lag_distance=None,
 ):
     """Check the options of a position correction, before it runs.
 
     Parameters
     ----------
     survey : Survey, optional
-        With a survey, also the checks that need it (the order against its fixes).
-    method, order, window, antenna_height, antenna_offset
+        With a survey, also the checks that need it (the order against its fixes, time
+        stamps for a lag in seconds).
+    method, order, window, antenna_height, antenna_offset, lag, lag_distance
         As :func:`processing.correct` takes them.
 
     Raises
@@ -320,6 +365,7 @@ Fix: give it in m (e.g. --antenna-height 1.2).
         raise SurveyError(f"unknown window {window!r}", fix=f"choose one of {', '.join(WINDOWS)}")
     _check_order(method, order, survey)
     _check_antenna(antenna_height, antenna_offset)
+    _check_lag(lag, lag_distance, survey)
     if method == "imu" and antenna_height is None:
         raise SurveyError(
             "--method imu needs the antenna height above the ground point "

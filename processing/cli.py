@@ -57,6 +57,32 @@ def _tilt_options(parser):
     )
 
 
+def _number_or_text(text):
+    """A number when the text is one; else the text, for the checks to refuse by name."""
+    try:
+        return float(text)
+    except ValueError:
+        return text
+
+
+def _lag_options(parser):
+    parser.add_argument(
+        "--lag",
+        type=_number_or_text,
+        default=None,
+        metavar="SECONDS",
+        help="known receiver latency (s, positive when the position is reported late): "
+        "each reading takes the track's position at its time + SECONDS; 0 turns it off",
+    )
+    parser.add_argument(
+        "--lag-distance",
+        type=_number_or_text,
+        default=None,
+        metavar="METRES",
+        help="the latency as a distance along track (m), for distance-triggered files without time",
+    )
+
+
 def _job_options(p):
     """Options of the whole job (channels, heights, field, grid): process and report share them."""
     p.add_argument("--emi-channel", default=None, metavar="C", help="EMI channel (mV)")
@@ -164,6 +190,16 @@ def _roles_and_tilt(survey, correction):
     return f"roles: {roles}; {tilt}"
 
 
+def _latency_text(correction):
+    """Summary-line text for a latency applied (empty when none was)."""
+    params = correction.parameters
+    if params.get("latency_source") != "given":
+        return ""
+    if params.get("latency_distance_m") is not None:
+        return f"; positions shifted {params['latency_distance_m']:g} m along track (given)"
+    return f"; positions re-timed by a latency of {params['latency_s']:g} s (given)"
+
+
 def _cmd_correct(args):
     from .io import read_survey, write_geopackage
     from .positioning import correct
@@ -177,14 +213,7 @@ def _cmd_correct(args):
     )
     check_correct_options(survey, **options)
     check_layer_columns(survey, FIXES_COLUMNS)
-    correction = correct(
-        survey,
-        method=args.method,
-        order=args.order,
-        window=args.window,
-        antenna_height=args.antenna_height,
-        antenna_offset=args.antenna_offset,
-    )
+    correction = correct(survey, **options)
     out = write_geopackage(
         args.out,
         survey,
@@ -194,7 +223,8 @@ def _cmd_correct(args):
     )
     print(
         f"{survey.source}: {len(survey)} rows, {survey.n_fixes} with a fix, "
-        f"corrected with {correction.method}; {_roles_and_tilt(survey, correction)}; wrote {out}"
+        f"corrected with {correction.method}; {_roles_and_tilt(survey, correction)}"
+        f"{_latency_text(correction)}; wrote {out}"
     )
     return 0
 
@@ -253,6 +283,8 @@ def _correct_options(args):
         "window": args.window,
         "antenna_height": args.antenna_height,
         "antenna_offset": args.antenna_offset,
+        "lag": args.lag,
+        "lag_distance": args.lag_distance,
     }
 
 
@@ -409,6 +441,7 @@ def build_parser():
         "--crs", default=None, help="CRS of the output (and of projected input), e.g. EPSG:32616"
     )
     _tilt_options(p)
+    _lag_options(p)
     _column_options(p)
     _layer_option(p)
     p.add_argument("--out", required=True, help="output GeoPackage (.gpkg)")

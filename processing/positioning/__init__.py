@@ -1,4 +1,4 @@
-"""Position correction: filters, the motion-guided smoother, attitude, track frames, ``correct``."""
+"""Position correction: filters, smoother, attitude, track frames, latency, ``correct``."""
 
 from ._correction import (
     DEFAULT_ORDER,
@@ -14,6 +14,14 @@ from ._filters import (
     linear_predictive,
     lowpass,
     window_taps,
+)
+from ._lag_estimate import LAG_SEARCH, LagEstimate, estimate_lag
+from ._latency import (
+    GAP_FACTOR,
+    LAG_INTERPOLATIONS,
+    RetimedTrack,
+    retime_by_distance,
+    retime_positions,
 )
 from ._orientation import (
     INTERPOLATIONS,
@@ -72,4 +80,12 @@ __all__ = [
     "Correction",
     "correct",
     "segment_lowpass",
+    "GAP_FACTOR",
+    "LAG_INTERPOLATIONS",
+    "LAG_SEARCH",
+    "LagEstimate",
+    "RetimedTrack",
+    "estimate_lag",
+    "retime_by_distance",
+    "retime_positions",
 ]

@@ -154,6 +154,8 @@ def correct(
     motion=None,
     antenna_height=None,
     antenna_offset=None,
+    lag=None,
+    lag_distance=None,
 ):
     """Correct the GPS positions of a survey.
 
@@ -199,13 +201,26 @@ def correct(
     antenna_offset : sequence of 3 floats or str, optional
         Further antenna offset forward, left and up in the cart frame (m), as
         ``(fwd, left, up)`` or ``"FWD,LEFT,UP"``.
+    lag : float, optional
+        Known receiver latency (s, positive when the receiver reports late;
+        ``docs/conventions.md``, "Time"): before the method runs, each row takes the
+        logged track's position (and elevation) at its time + ``lag``
+        (:func:`processing.positioning.retime_positions`, within the survey's lines,
+        never across a gap). Needs a time column. ``0`` or None: no re-timing.
+    lag_distance : float, optional
+        The latency as a distance along track (m), for distance-triggered files without
+        time (:func:`processing.positioning.retime_by_distance`). Not with ``lag``.
 
     Returns
     -------
     Correction
         Corrected easting/northing for every row (m). Its ``parameters`` say where
         the tilt correction came from: ``tilt_source`` is ``"attitude"``,
-        ``"elevation profile"`` or ``"none"`` (then ``tilt_reason`` says why).
+        ``"elevation profile"`` or ``"none"`` (then ``tilt_reason`` says why); and the
+        latency applied: ``latency_s`` (or ``latency_distance_m``), its
+        ``latency_interval_s`` (None for a given lag), ``latency_source`` (``"given"``
+        or ``"none"``) and ``latency_rows_kept``, the rows whose shifted instant fell
+        beyond their line's ends or into a gap and kept their logged position.
 
     Examples
     --------
@@ -226,10 +241,13 @@ def correct(
         window=window,
         antenna_height=antenna_height,
         antenna_offset=antenna_offset,
+        lag=lag,
+        lag_distance=lag_distance,
     )
+    survey, latency = _with_latency(survey, lag, lag_distance)
     resolved = _resolve(method, survey, antenna_height)
     tilt = _tilt_source(resolved, survey, antenna_height)
-    params = {"method": resolved, "requested_method": method, **tilt}
+    params = {"method": resolved, "requested_method": method, **tilt, **latency}
     if resolved == "raw":
         east, north = survey.easting.copy(), survey.northing.copy()
     elif resolved == "lpf":
@@ -258,9 +276,48 @@ def correct(
                 raise
             # Too few consecutive fixes for a motion model: auto falls back to the baseline.
             fallback = correct(survey, "lpf", order=order, window=window)
-            fallback.parameters.update(requested_method="auto", fallback_reason=str(err), **tilt)
+            fallback.parameters.update(
+                requested_method="auto", fallback_reason=str(err), **tilt, **latency
+            )
             return fallback
     return Correction(east, north, resolved, params)
+
+
+def _with_latency(survey, lag, lag_distance):
+    """The survey with its fixes re-timed by a given latency, and the provenance record.
+
+    The survey's ``line`` column, when it has one, breaks the track as a gap does.
+    """
+    from ._latency import retime_by_distance, retime_positions
+
+    none = {"latency_s": None, "latency_interval_s": None, "latency_source": "none"}
+    if lag is None and lag_distance is None:
+        return survey, none
+    if float(lag if lag is not None else lag_distance) == 0:
+        key = "latency_s" if lag is not None else "latency_distance_m"
+        return survey, {**none, key: 0.0, "latency_source": "given", "latency_rows_kept": 0}
+    up = survey.get("elevation")
+    line = survey.get("line")
+    ok = survey.has_fix
+    east = np.where(ok, survey.easting, np.nan)
+    north = np.where(ok, survey.northing, np.nan)
+    if lag is not None:
+        shifted = retime_positions(
+            survey.get("time"), east, north, float(lag), upward=up, segment=line
+        )
+        record = {"latency_s": float(lag), "latency_interval_s": None}
+    else:
+        shifted = retime_by_distance(east, north, float(lag_distance), upward=up, segment=line)
+        record = {"latency_s": None, "latency_distance_m": float(lag_distance)}
+        record["latency_interval_s"] = None
+    record.update(latency_source="given", latency_rows_kept=int(shifted.kept.sum()))
+    columns = {
+        "easting": np.where(ok, shifted.easting, survey.easting),
+        "northing": np.where(ok, shifted.northing, survey.northing),
+    }
+    if up is not None:
+        columns["elevation"] = shifted.upward
+    return dataclasses.replace(survey, fixes=survey.fixes.assign(**columns)), record
 
 
 def _tilt_source(method, survey, antenna_height):

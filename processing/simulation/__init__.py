@@ -1,5 +1,6 @@
 """The simulator: idealized and realistic surveys, terrain and cart physics, simulated sensors."""
 
+from ._latency import inject_latency
 from ._sensors import (
     DEFAULT_FIELD,
     DEFAULT_TARGETS,
@@ -60,4 +61,5 @@ __all__ = [
     "target_table",
     "sensor_channels",
     "imu_log",
+    "inject_latency",
 ]
