@@ -66,10 +66,10 @@ class LagEstimate:
         saw an anomaly, taken without drift (a skewed anomaly then biases the lag).
     n_passes : int
         Passes whose anomalies entered the estimate.
-    n_units : int
+    n_anomalies : int
         Anomalies matched across opposite passes (the jackknife's units).
     channel : str or None
-        The channel used (the one with the strongest anomalies, when several were given).
+        The channels whose anomalies were matched, comma-separated (None for one unnamed).
     reason : str or None
         Why there is no estimate (None when there is one).
     lags, misfit : numpy.ndarray
@@ -83,7 +83,7 @@ class LagEstimate:
     interval_s: tuple
     method: str
     n_passes: int
-    n_units: int
+    n_anomalies: int
     channel: str | None
     reason: str | None
     lags: np.ndarray
@@ -112,7 +112,7 @@ class LagEstimate:
             "latency_source": "estimated" if self.estimated else "none",
             "latency_method": self.method,
             "latency_passes": self.n_passes,
-            "latency_anomalies": self.n_units,
+            "latency_anomalies": self.n_anomalies,
             "latency_channel": self.channel,
         }
         if not self.estimated:
@@ -362,20 +362,25 @@ def estimate_lag(
     """Estimate the receiver latency from the herringbone of opposite passes.
 
     The anomaly peaks of every pass are picked (above a running-median background, at
-    least 8 noise standard deviations and 5 % of the largest anomaly), and peaks on
-    neighbouring passes are matched into anomalies. Re-timed by the right lag
+    least 5 noise standard deviations and 2 % of the largest anomaly, located by a
+    parabola over the peak's top half), and peaks on neighbouring passes are matched
+    into anomalies. Re-timed by the right lag
     (:func:`processing.positioning.retime_positions`), an anomaly's peaks line up
     across its passes, whatever their direction; an inclined or oblique target's peak
-    may drift along track from pass to pass, so each anomaly seen on three passes or
-    more gets its own line ``along = a + b · across``. The lag is the least-squares
-    solution (Gauss-Newton, peaks moved along the logged track), and its interval the
-    jackknife over anomalies with Student's t at 95 % (or, with fewer than three
-    anomalies, the least-squares standard error).
+    may drift along track from pass to pass, so when two anomalies or more are seen on
+    three passes or more, each gets its own line ``along = a + b · across`` (method
+    ``"herringbone"``); otherwise anomalies on two opposite passes are lined up without
+    drift (``"herringbone-pairs"``). Peaks where the pass swerves (a detour, slope to the
+    lines over 0.4) are left out. The lag is the least-squares solution (Gauss-Newton,
+    peaks moved along the logged track), grossly misfitting peaks dropped once; its
+    interval (95 %, Student's t) is the wider of the least-squares one and the
+    jackknife over anomalies.
 
     Passes are found from the track: runs of fixes whose travel is within 30° of the
     main line direction, either way, over at least 1 m; lines in other directions are
-    left out. When several channels are given, the one with the largest
-    anomaly-to-noise ratio is used.
+    left out. Every channel given contributes its own anomalies (peaks are matched
+    within one channel and one polarity only), so an EMI and a magnetic channel together
+    give more anomalies to line up than either alone.
 
     Parameters
     ----------
@@ -385,7 +390,7 @@ def estimate_lag(
         Logged position of each row (m); NaN where the row has no fix.
     values : array_like, dict of str to array_like, or 2-D array
         One channel (one value per row, e.g. mV or nT), or several by name (or as
-        columns).
+        columns); each contributes its anomalies.
     segment : array_like, optional
         Segment or line label per row, as for :func:`processing.positioning.retime_positions`.
     search : float

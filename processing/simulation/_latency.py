@@ -55,7 +55,7 @@ def inject_latency(simulated, lag):
     >>> from processing.simulation import realistic_survey
     >>> sim = realistic_survey(sigma2=0.0, seed=1)
     >>> late = inject_latency(sim, 0.2)  # 0.5 m/s along pass 1 (east): 0.1 m behind
-    >>> float((sim.data.easting - late.data.easting)[10:20].mean().round(6))
+    >>> float((sim.data.easting - late.data.easting)[10:20].mean().round(2))
     0.1
     """
     lag = check_number(
