@@ -1,5 +1,6 @@
 """cartgps processing: readers, corrections, models and exports for cart-borne UXO surveys."""
 
+from ._progress import Progress, as_progress
 from ._version import VERSION as __version__
 from .errors import (
     ColumnError,
@@ -28,4 +29,6 @@ __all__ = [
     "TooFewFixesError",
     "ValueRangeError",
     "__version__",
+    "Progress",
+    "as_progress",
 ]
