@@ -1,6 +1,7 @@
 """The simulator: idealized and realistic surveys, terrain and cart physics, simulated sensors."""
 
 from ._gps_errors import gps_errors
+from ._latency import inject_latency
 from ._paths import (
     DETOURS,
     IDEALIZED_PATHS,
@@ -64,4 +65,5 @@ __all__ = [
     "target_table",
     "sensor_channels",
     "imu_log",
+    "inject_latency",
 ]
