@@ -65,14 +65,21 @@ def _number_or_text(text):
         return text
 
 
-def _lag_options(parser):
+def _lag_options(parser, estimated=False):
+    """--lag and --lag-distance; ``estimated``: without either, the lag is estimated."""
+    default = (
+        "; default: estimated from the herringbone of the channels' anomalies on passes "
+        "driven in opposite directions (when the survey has time stamps), else none"
+        if estimated
+        else ""
+    )
     parser.add_argument(
         "--lag",
         type=_number_or_text,
         default=None,
         metavar="SECONDS",
         help="known receiver latency (s, positive when the position is reported late): "
-        "each reading takes the track's position at its time + SECONDS; 0 turns it off",
+        f"each reading takes the track's position at its time + SECONDS; 0 turns it off{default}",
     )
     parser.add_argument(
         "--lag-distance",
@@ -193,7 +200,14 @@ def _roles_and_tilt(survey, correction):
 def _latency_text(correction):
     """Summary-line text for a latency applied (empty when none was)."""
     params = correction.parameters
-    if params.get("latency_source") != "given":
+    source = params.get("latency_source")
+    if source == "estimated":
+        low, high = params["latency_interval_s"]
+        return (
+            f"; positions re-timed by a latency of {params['latency_s']:.3f} s "
+            f"(estimated, {low:.3f} to {high:.3f} s)"
+        )
+    if source != "given":
         return ""
     if params.get("latency_distance_m") is not None:
         return f"; positions shifted {params['latency_distance_m']:g} m along track (given)"
@@ -270,7 +284,7 @@ def _cmd_process(args):
     )
     print(
         f"{survey.source}: {len(survey)} rows, corrected with {result.correction.method}; "
-        f"{_roles_and_tilt(survey, result.correction)}; "
+        f"{_roles_and_tilt(survey, result.correction)}{_latency_text(result.correction)}; "
         f"{len(result.anomalies)} anomalies, {len(result.fits)} dipole fits; wrote {out}"
     )
     return 0
@@ -300,6 +314,8 @@ def _process_options(args):
         "method": args.method,
         "antenna_height": args.antenna_height,
         "antenna_offset": args.antenna_offset,
+        "lag": args.lag,
+        "lag_distance": args.lag_distance,
     }
 
 
@@ -459,6 +475,7 @@ def build_parser():
         "default: Dask's local scheduler on this machine's cores",
     )
     _tilt_options(p)
+    _lag_options(p, estimated=True)
     _column_options(p)
     _layer_option(p)
     p.add_argument(

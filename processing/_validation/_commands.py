@@ -461,6 +461,8 @@ def check_process_options(
     method="auto",
     antenna_height=None,
     antenna_offset=None,
+    lag=None,
+    lag_distance=None,
     require_channel=True,
     require_field=True,
     path=None,
@@ -474,8 +476,9 @@ def check_process_options(
         numeric and fill no role; the spacing fits the survey's extent; the fixes
         cover an area (see :func:`check_grid_area`).
     emi_channel, emi_height, mag_channel, mag_height, field_inclination, \
-field_declination, spacing, method, antenna_height, antenna_offset
-        As :func:`processing.workflow.process_survey` takes them.
+field_declination, spacing, method, antenna_height, antenna_offset, lag, lag_distance
+        As :func:`processing.workflow.process_survey` takes them (a lag in seconds, not
+        0, needs the survey's time stamps).
     require_channel : bool
         Whether a channel is required (a campaign without one corrects positions only;
         the report chooses channels itself).
@@ -516,7 +519,12 @@ in degrees (e.g. --field-inclination 65).
             fix="give --field-inclination DEG and --field-declination DEG",
         )
     check_correct_options(
-        survey, method=method, antenna_height=antenna_height, antenna_offset=antenna_offset
+        survey,
+        method=method,
+        antenna_height=antenna_height,
+        antenna_offset=antenna_offset,
+        lag=lag,
+        lag_distance=lag_distance,
     )
     spacing = _check_spacing(spacing)
     _check_distinct(emi_channel, mag_channel, source)

@@ -120,7 +120,7 @@ def run_survey_task(task):
         else:
             from ..positioning import correct
 
-            keep = ("method", "antenna_height", "antenna_offset")
+            keep = ("method", "antenna_height", "antenna_offset", "lag", "lag_distance")
             correction = correct(survey, **{k: v for k, v in options.items() if k in keep})
             grids, fits, anomalies = {}, None, None
         write_geopackage(

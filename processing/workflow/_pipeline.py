@@ -20,7 +20,7 @@ from ..anomalies import (
     grid_channel,
     levelled_readings,
 )
-from ..positioning import correct
+from ._latency import correct_with_latency
 
 __all__ = ["ProcessResult", "process_survey"]
 
@@ -44,7 +44,9 @@ class ProcessResult:
     fits : pandas.DataFrame
         One row per fitted dipole (see :func:`processing.anomalies.fits_table`).
     parameters : dict
-        Every parameter used, for provenance.
+        Every parameter used, for provenance; the latency as ``latency_s``,
+        ``latency_interval_s``, ``latency_source`` (``"given"``, ``"estimated"``,
+        ``"none"``) and ``latency_reason``.
     """
 
     survey: object
@@ -110,6 +112,8 @@ def process_survey(
     sweeps=_DEFAULTS.sweeps,
     antenna_height=None,
     antenna_offset=None,
+    lag=None,
+    lag_distance=None,
 ):
     """Correct a survey, then level, grid, pick and fit each channel with dipoles.
 
@@ -127,8 +131,9 @@ def process_survey(
         Sensor heights above the ground (m).
     field_inclination, field_declination : float, optional
         Earth's field direction (degrees), needed for a magnetic channel.
-    method, antenna_height, antenna_offset
-        Position correction and mast geometry (see :func:`processing.correct`).
+    method, antenna_height, antenna_offset, lag, lag_distance
+        Correction, mast and latency (:func:`processing.correct`); no lag given: estimated
+        from the channels (:func:`processing.positioning.estimate_lag`), else none and why.
     spacing, fit_radius, max_extra, n_sigma, residual_rounds, sweeps
         The :class:`processing.anomalies.AnomalySettings` fields of those names.
     progress : None, bool or callable
@@ -153,17 +158,18 @@ def process_survey(
         field_inclination=field_inclination,
         field_declination=field_declination,
     )
-    mast = {"antenna_height": antenna_height, "antenna_offset": antenna_offset}
+    mast = dict(antenna_height=antenna_height, antenna_offset=antenna_offset, lag=lag)
+    mast.update(lag_distance=lag_distance)
     check_process_options(survey, **sensors, spacing=spacing, method=method, **mast)
     tuned = dict(spacing=spacing, fit_radius=fit_radius, max_extra=max_extra, n_sigma=n_sigma)
     tuned.update(residual_rounds=residual_rounds, sweeps=sweeps)
     settings = AnomalySettings(**tuned)
     report(0.0, "correcting positions")
-    correction = correct(survey, method, **mast)
+    correction, latency = correct_with_latency(survey, method, (emi_channel, mag_channel), **mast)
     # the correction may straighten one noisy pass into a line: no grid then either
     check_grid_area(correction.easting, correction.northing, spacing, path=survey.source)
     grids, picks, rows = _fit_channels(survey, correction, sensors, settings, report)
     report(1.0, "done")
     anomalies = pd.concat(picks, ignore_index=True) if picks else pd.DataFrame()
-    parameters = {"method": correction.method, **sensors, **tuned}
+    parameters = {"method": correction.method, **sensors, **tuned, **latency}
     return ProcessResult(survey, correction, grids, anomalies, fits_table(rows), parameters)

@@ -1,0 +1,83 @@
+"""The latency step of :func:`processing.workflow.process_survey`: given, estimated or none.
+
+A lag given (``lag=`` seconds or ``lag_distance=`` metres, ``0`` turning it off) is applied
+as :func:`processing.correct` applies it. With neither given, the lag is estimated from the
+herringbone of the channels being processed (:func:`processing.positioning.estimate_lag`)
+and the positions are re-timed by it; when it cannot be estimated (no time stamps, no
+passes in opposite directions, no anomaly seen on both) the reason is recorded and no lag
+is applied. The sign of the lag: ``docs/conventions.md`` ("Time").
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..positioning import correct, estimate_lag
+
+__all__ = ["LATENCY_KEYS", "correct_with_latency", "survey_lag_estimate"]
+
+#: The latency record :func:`correct_with_latency` puts in the parameters.
+LATENCY_KEYS = ("latency_s", "latency_interval_s", "latency_source", "latency_reason")
+
+
+def survey_lag_estimate(survey, channels):
+    """The lag estimated from a survey's logged positions and the named channels.
+
+    Parameters
+    ----------
+    survey : Survey
+        As read by :func:`processing.read_survey`; its ``time`` and ``line`` columns are
+        used when it has them.
+    channels : sequence of str
+        The channels whose anomalies are lined up (e.g. the EMI and magnetic channels).
+
+    Returns
+    -------
+    processing.positioning.LagEstimate
+    """
+    ok = survey.has_fix
+    east = np.where(ok, survey.easting, np.nan)
+    north = np.where(ok, survey.northing, np.nan)
+    values = {str(c): survey.readings(c) for c in channels}
+    return estimate_lag(survey.get("time"), east, north, values, segment=survey.get("line"))
+
+
+def correct_with_latency(survey, method, channels=(), *, lag=None, lag_distance=None, **mast):
+    """Correct the positions with the latency given, else estimated, else none.
+
+    Parameters
+    ----------
+    survey : Survey
+        As read by :func:`processing.read_survey`.
+    method : str
+        The correction method (:func:`processing.correct`).
+    lag, lag_distance : float, optional
+        A known latency in seconds or in metres along track (``0`` turns it off); with
+        neither, the lag is estimated from ``channels``.
+    channels : sequence of str
+        The channels whose anomalies the estimate lines up.
+    **mast
+        ``antenna_height``, ``antenna_offset`` for :func:`processing.correct`.
+
+    Returns
+    -------
+    correction : Correction
+        Its ``parameters`` hold the latency record: ``latency_s`` (None when none was
+        applied), ``latency_interval_s`` (None unless estimated), ``latency_source``
+        (``"given"``, ``"estimated"`` or ``"none"``), ``latency_reason`` (why none, else
+        None) and, when estimated, how (``latency_method``, ``latency_passes``, ...).
+    record : dict
+        The same latency entries, for the caller's parameters.
+    """
+    if lag is not None or lag_distance is not None:
+        correction = correct(survey, method, lag=lag, lag_distance=lag_distance, **mast)
+        correction.parameters.setdefault("latency_reason", None)
+    else:
+        estimate = survey_lag_estimate(survey, [c for c in channels if c is not None])
+        applied = float(estimate.lag_s) if estimate.estimated else None
+        correction = correct(survey, method, lag=applied, **mast)
+        kept = correction.parameters.get("latency_rows_kept", 0)
+        correction.parameters.update(estimate.parameters(), latency_rows_kept=kept)
+        correction.parameters.setdefault("latency_reason", None)
+    record = {k: v for k, v in correction.parameters.items() if k.startswith("latency_")}
+    return correction, record
