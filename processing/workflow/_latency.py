@@ -4,8 +4,9 @@ A lag given (``lag=`` seconds or ``lag_distance=`` metres, ``0`` turning it off)
 as :func:`processing.correct` applies it. With neither given, the lag is estimated from the
 herringbone of the channels being processed (:func:`processing.positioning.estimate_lag`)
 and the positions are re-timed by it; when it cannot be estimated (no time stamps, no
-passes in opposite directions, no anomaly seen on both) the reason is recorded and no lag
-is applied. The sign of the lag: ``docs/conventions.md`` ("Time").
+passes in opposite directions, no anomaly seen on both), or its interval holds 0 (no
+evidence of a lag), the reason is recorded and no lag is applied. The sign of the lag:
+``docs/conventions.md`` ("Time").
 """
 
 from __future__ import annotations
@@ -45,6 +46,9 @@ def survey_lag_estimate(survey, channels):
 def correct_with_latency(survey, method, channels=(), *, lag=None, lag_distance=None, **mast):
     """Correct the positions with the latency given, else estimated, else none.
 
+    An estimate whose confidence interval holds 0 is not applied (source ``"none"``,
+    the estimate kept as ``latency_estimate_s`` and the reason said).
+
     Parameters
     ----------
     survey : Survey
@@ -74,10 +78,21 @@ def correct_with_latency(survey, method, channels=(), *, lag=None, lag_distance=
         correction.parameters.setdefault("latency_reason", None)
     else:
         estimate = survey_lag_estimate(survey, [c for c in channels if c is not None])
-        applied = float(estimate.lag_s) if estimate.estimated else None
-        correction = correct(survey, method, lag=applied, **mast)
+        record = estimate.parameters()
+        low, high = estimate.interval_s
+        if estimate.estimated and low <= 0.0 <= high:
+            # no evidence of a lag: re-timing by the noise of the estimate would only add it
+            record.update(
+                latency_s=None,
+                latency_estimate_s=float(estimate.lag_s),
+                latency_source="none",
+                latency_reason=f"the estimated lag, {estimate.lag_s:.3f} s, is not "
+                f"significant (its {estimate.confidence:.0%} interval {low:.3f} to "
+                f"{high:.3f} s holds 0): not applied",
+            )
+        correction = correct(survey, method, lag=record["latency_s"], **mast)
         kept = correction.parameters.get("latency_rows_kept", 0)
-        correction.parameters.update(estimate.parameters(), latency_rows_kept=kept)
+        correction.parameters.update(record, latency_rows_kept=kept)
         correction.parameters.setdefault("latency_reason", None)
     record = {k: v for k, v in correction.parameters.items() if k.startswith("latency_")}
     return correction, record

@@ -103,6 +103,18 @@ def test_survey_without_time_processes_with_no_lag_and_a_reason(simulated):
     assert len(result.fits) > 0
 
 
+def test_an_estimate_whose_interval_holds_zero_is_not_applied(simulated):
+    survey = simulated.to_survey()  # no lag injected
+    result = process_survey(survey, emi_channel="EM61", method="raw")
+    p = result.parameters
+    assert p["latency_source"] == "none" and p["latency_s"] is None, p
+    low, high = p["latency_interval_s"]
+    assert low <= p["latency_estimate_s"] <= high and low <= 0.0 <= high
+    assert "not significant" in p["latency_reason"]
+    # the positions are the raw fixes, not re-timed by the estimate's noise
+    np.testing.assert_array_equal(result.correction.easting, survey.easting)
+
+
 def run(*args):
     return subprocess.run([*CARTGPS, *map(str, args)], capture_output=True, text=True)
 
