@@ -88,7 +88,7 @@ def correct_with_latency(survey, method, channels=(), *, lag=None, lag_distance=
                 latency_source="none",
                 latency_reason=f"the estimated lag, {estimate.lag_s:.3f} s, is not "
                 f"significant (its {estimate.confidence:.0%} interval {low:.3f} to "
-                f"{high:.3f} s holds 0): not applied",
+                f"{high:.3f} s holds 0)",
             )
         correction = correct(survey, method, lag=record["latency_s"], **mast)
         kept = correction.parameters.get("latency_rows_kept", 0)
