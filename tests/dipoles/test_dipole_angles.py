@@ -53,6 +53,10 @@ def numpy_total_field(east, north, up, target, depth, moment, inclination, decli
     return 1e9 * b @ np.array([np.cos(i) * np.sin(d), np.cos(i) * np.cos(d), -np.sin(i)])
 
 
+#: One EMI target under the sensors (m, mV·m⁶); the tests vary only its axis.
+EMI_TARGET = dict(target_easting=0.2, target_northing=-0.1, depth=0.6, m1=3.0, m2=25.0)
+
+
 def test_an_axis_pointing_north_and_30_degrees_down_is_the_explicit_unit_vector():
     rng = np.random.default_rng(30)
     east, north, up = sensors(rng)
@@ -62,11 +66,7 @@ def test_an_axis_pointing_north_and_30_degrees_down_is_the_explicit_unit_vector(
         east,
         north,
         up,
-        target_easting=0.2,
-        target_northing=-0.1,
-        depth=0.6,
-        m1=3.0,
-        m2=25.0,
+        **EMI_TARGET,
         axis_inclination=30.0,
         axis_azimuth=0.0,
     )
@@ -78,11 +78,7 @@ def test_an_axis_pointing_north_and_30_degrees_down_is_the_explicit_unit_vector(
         east,
         north,
         up,
-        target_easting=0.2,
-        target_northing=-0.1,
-        depth=0.6,
-        m1=3.0,
-        m2=25.0,
+        **EMI_TARGET,
         axis_inclination=-30.0,
         axis_azimuth=180.0,
     )
@@ -108,11 +104,7 @@ def test_an_axis_pointing_north_and_30_degrees_down_is_the_explicit_unit_vector(
         east,
         north,
         up,
-        target_easting=0.2,
-        target_northing=-0.1,
-        depth=0.6,
-        m1=3.0,
-        m2=25.0,
+        **EMI_TARGET,
         axis_inclination=0.0,
         axis_azimuth=90.0,
     )
