@@ -210,7 +210,10 @@ class DipolesModel(PanelModel):
             line=survey.get("line"),
             field_inclination=self.field_inclination,
             field_declination=self.field_declination,
-            settings=self.settings,
+            # as process_survey: the position error the correction says it left counts
+            settings=self.settings.with_position_error(
+                correction.parameters.get("position_error_m")
+            ),
             picks=self._picks[channel],
             progress=progress,
         )

@@ -9,7 +9,9 @@ pipeline, the report and the panels fit with the same values. Units as in
 from __future__ import annotations
 
 import numbers
-from dataclasses import dataclass, fields
+from dataclasses import dataclass, fields, replace
+
+import numpy as np
 
 from .._validation import check_count, check_number
 from ..errors import SurveyError, ValueRangeError
@@ -165,6 +167,29 @@ got 0. Fix: give sweeps=1 or more (1: each group fitted once, alone).
     def position_error(self, kind):
         """Position error (m, per axis) of a channel kind's data."""
         return getattr(self, f"{self._kind(kind)}_position_error")
+
+    def with_position_error(self, error):
+        """A copy whose position errors are at least ``error`` (m, per axis; None: this one).
+
+        The defaults are what a good correction leaves; a correction that estimates it
+        leaves more (:func:`processing.correct`, ``position_error_m``) raises them, so the
+        fits count that error in their data errors instead of mistaking it for signal.
+
+        Examples
+        --------
+        >>> s = AnomalySettings().with_position_error(0.025)
+        >>> s.position_error("emi"), s.position_error("mag")
+        (0.025, 0.025)
+        >>> AnomalySettings().with_position_error(None) == AnomalySettings()
+        True
+        """
+        if error is None or not np.isfinite(error):
+            return self
+        return replace(
+            self,
+            emi_position_error=max(self.emi_position_error, float(error)),
+            mag_position_error=max(self.mag_position_error, float(error)),
+        )
 
     def weighted(self, kind):
         """Whether a channel kind's fits weight each datum by its error."""

@@ -74,6 +74,7 @@ from ._terrain_tilt import (
     WHEELBASE,
     TerrainTilt,
     TiltChoice,
+    lever_arm_error,
     terrain_tilt,
     tilt_for_correction,
 )
@@ -138,6 +139,7 @@ __all__ = [
     "WHEELBASE",
     "TerrainTilt",
     "TiltChoice",
+    "lever_arm_error",
     "terrain_tilt",
     "tilt_for_correction",
     "FIX_TYPES",

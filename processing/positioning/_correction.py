@@ -19,7 +19,7 @@ from ..survey import ATTITUDE_ROLES as ATTITUDE
 from . import _filters as filters
 from ._fix_quality import survey_fix_weights
 from ._smoother import adaptive_track_smooth
-from ._terrain_tilt import TRACK_WIDTH, WHEELBASE, tilt_for_correction
+from ._terrain_tilt import TRACK_WIDTH, WHEELBASE, lever_arm_error, tilt_for_correction
 
 __all__ = ["METHODS", "DEFAULT_ORDER", "HMM_ORDERS", "Correction", "correct", "segment_lowpass"]
 
@@ -232,8 +232,11 @@ def correct(
         latency applied: ``latency_s`` (or ``latency_distance_m``), its
         ``latency_interval_s`` (None for a given lag), ``latency_source`` (``"given"``
         or ``"none"``) and ``latency_rows_kept``, the rows whose shifted instant fell
-        beyond their line's ends or into a gap and kept their logged position; and the
-        fix-quality weights of the motion-aware methods (``fix_weights``, ``fix_types``,
+        beyond their line's ends or into a gap and kept their logged position; the
+        position error the terrain tilt leaves (``position_error_m``, m per axis, the
+        mast times the tilt's uncertainty, :func:`processing.positioning.lever_arm_error`;
+        the fits count it); and the fix-quality weights of the motion-aware methods
+        (``fix_weights``, ``fix_types``,
         ``fix_weight_range``; :func:`processing.positioning.fix_noise_scale`).
 
     Examples
@@ -603,6 +606,9 @@ def _track_tilt(survey, params, *, motion, height, offset, **cart):
         if height is None:
             params.update(antenna_height_reason=f"not estimated: {why}")
         choice = None
+    if choice is not None:
+        # the fits count this error in their data (processing.anomalies, position_error)
+        params.update(lever_arm_error(choice.parameters, height))
     if choice is None or not choice.applied:
         first.parameters.update(params)
         return first

@@ -32,6 +32,7 @@ __all__ = [
     "WHEELBASE",
     "TerrainTilt",
     "TiltChoice",
+    "lever_arm_error",
     "terrain_tilt",
     "tilt_for_correction",
 ]
@@ -395,6 +396,46 @@ def _worth_it(angle, sd):
     return signal > noise, float(np.sqrt(signal)), float(np.sqrt(noise))
 
 
+def _finite(value):
+    return round(float(value), 4) if np.isfinite(value) else None
+
+
+def lever_arm_error(parameters, height):
+    """The horizontal position error (m, per axis) a tilt correction leaves.
+
+    A tilt error δ moves the ground point by ``height``·sin δ: across track for roll,
+    along it for pitch. Each axis leaves ``tilt_*_error_deg`` of :func:`tilt_for_correction`
+    (its uncertainty when applied, the tilt itself when not); the per-axis error is the
+    root mean square of the two displacements over the two axes. It leaves out the GPS
+    noise the smoother leaves, which is smaller wherever the tilt matters.
+
+    Parameters
+    ----------
+    parameters : dict
+        A :class:`TiltChoice`'s parameters.
+    height : float
+        Mast height (m).
+
+    Returns
+    -------
+    dict
+        ``position_error_m`` (None when either axis has no estimate) and
+        ``position_error_source``.
+
+    Examples
+    --------
+    >>> p = {"tilt_roll_error_deg": 1.0, "tilt_pitch_error_deg": 1.0}
+    >>> lever_arm_error(p, 1.2)["position_error_m"]  # 1.2 m × sin 1°
+    0.0209
+    """
+    angles = [parameters.get(f"tilt_{a}_error_deg") for a in ("roll", "pitch")]
+    if any(a is None for a in angles) or height is None:
+        return {"position_error_m": None, "position_error_source": "none"}
+    shift = float(height) * np.sin(np.radians(angles))
+    error = float(np.sqrt(np.mean(shift**2)))
+    return {"position_error_m": round(error, 4), "position_error_source": "tilt uncertainty"}
+
+
 def tilt_for_correction(
     easting,
     northing,
@@ -497,6 +538,11 @@ def tilt_for_correction(
         tilt_roll_sigma_deg=round(roll_err, 4) if np.isfinite(roll_err) else None,
         tilt_pitch_rms_deg=round(pitch_rms, 4),
         tilt_pitch_sigma_deg=round(pitch_err, 4) if np.isfinite(pitch_err) else None,
+    )
+    # what each axis leaves: its uncertainty when applied, the tilt it sees when not
+    params.update(
+        tilt_roll_error_deg=_finite(roll_err if use_roll else roll_rms),
+        tilt_pitch_error_deg=_finite(pitch_err if use_pitch else pitch_rms),
     )
     left_out = []
     if not use_roll:

@@ -83,7 +83,11 @@ def _fit_channels(survey, correction, sensors, settings, report):
 
     ``sensors`` holds :func:`process_survey`'s channel, height and field arguments; each
     channel is placed where its sensor was (``correction.parameters["sensor_offsets"]``).
+    The fits count the position error the correction estimates it left, when it is above
+    the settings' (``position_error_m``; :meth:`AnomalySettings.with_position_error`);
+    the settings used are returned last.
     """
+    settings = settings.with_position_error(correction.parameters.get("position_error_m"))
     given = (("emi", "emi_channel", "emi_height"), ("mag", "mag_channel", "mag_height"))
     channels = [(kind, sensors[c], sensors[h]) for kind, c, h in given if sensors[c] is not None]
     offsets = correction.parameters.get("sensor_offsets") or {}
@@ -114,7 +118,7 @@ def _fit_channels(survey, correction, sensors, settings, report):
         picks.append(fitted.picks)
         rows.extend(fitted.rows)
     report(1.0, "done")
-    return grids, picks, rows
+    return grids, picks, rows, settings
 
 
 def process_survey(
@@ -188,7 +192,8 @@ def process_survey(
     correction, latency = correct_with_latency(survey, method, (emi_channel, mag_channel), **mast)
     # the correction may straighten one noisy pass into a line: no grid then either
     check_grid_area(correction.easting, correction.northing, spacing, path=survey.source)
-    grids, picks, rows = _fit_channels(survey, correction, sensors, settings, report)
+    grids, picks, rows, used = _fit_channels(survey, correction, sensors, settings, report)
     anomalies = pd.concat(picks, ignore_index=True) if picks else pd.DataFrame()
     parameters = {"method": correction.method, **sensors, **tuned, **latency}
+    parameters.update({f"{k}_position_error": used.position_error(k) for k in ("emi", "mag")})
     return ProcessResult(survey, correction, grids, anomalies, fits_table(rows), parameters)

@@ -338,3 +338,46 @@ def test_bad_footprint_is_one_message_and_status_2(tmp_path, capsys, command, op
     err = capsys.readouterr().err
     assert said in err and err.count("Fix:") == 1 and "Traceback" not in err
     assert not out.exists()
+
+
+# ------------------------------------------------------------------- the error it leaves
+
+
+def _per_axis_error(correction, truth):
+    """The per-axis RMS (m) of the corrected ground points about the simulator's truth."""
+    de = correction.easting - truth.true_easting.to_numpy()
+    dn = correction.northing - truth.true_northing.to_numpy()
+    return float(np.sqrt(np.nanmean(de**2 + dn**2) / 2))
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("seed", [3, 8])
+def test_the_position_error_left_grows_with_the_height_noise(seed):
+    """``position_error_m`` (the fits' data errors count it) is the lever arm times the
+    tilt's uncertainty: larger on noisy, wandering heights than on exact ones, and of the
+    order of the error the correction really leaves (the simulator's truth). It leaves out
+    the terrain detail the model cannot see, so it reads low, not high."""
+    made = {}
+    for label, heights in (
+        ("exact", {"elevation_sigma2": 0.0}),
+        ("noisy", {"elevation_sigma2": 4e-4, "elevation_wander": (0.02, 120.0)}),
+    ):
+        sim = realistic_survey(
+            sigma2=1e-4, seed=seed, azimuth=35.0, antenna_height=1.2, terrain=ROUGH, **heights
+        )
+        c = correct(sim.to_survey(), antenna_height=1.2)
+        assert c.parameters["position_error_source"] == "tilt uncertainty"
+        made[label] = (c.parameters["position_error_m"], _per_axis_error(c, sim.truth))
+    for estimate, truth in made.values():
+        assert 0.3 * truth < estimate < 1.2 * truth, made
+    assert made["noisy"][0] > 1.3 * made["exact"][0], made
+    assert made["noisy"][1] > made["exact"][1], made
+
+
+def test_lever_arm_error_is_the_mast_times_the_sine():
+    from processing.positioning import lever_arm_error
+
+    p = {"tilt_roll_error_deg": 2.0, "tilt_pitch_error_deg": 0.0}
+    shift = 1.5 * np.sin(np.radians(2.0))
+    assert lever_arm_error(p, 1.5)["position_error_m"] == pytest.approx(shift / np.sqrt(2), 1e-3)
+    assert lever_arm_error({"tilt_roll_error_deg": None}, 1.5)["position_error_m"] is None

@@ -162,3 +162,32 @@ def test_close_pair_and_deep_neighbour_are_each_fitted():
     # the weaker member of the EMI pair needs the joint position search of the
     # close fits (within the group it ends 0.3-0.5 m off)
     assert hits(result, sim.targets, "emi").all()
+
+
+def test_fits_count_the_position_error_the_correction_leaves():
+    """Noisy, wandering GPS heights leave a tilt error the correction estimates
+    (``position_error_m``); the fits' data errors take it when above the default, and the
+    run records what it used."""
+    from processing.anomalies import AnomalySettings
+    from processing.simulation import Terrain
+
+    sim = realistic_survey(
+        sigma2=1e-4,
+        seed=2,
+        n_passes=5,
+        pass_length=6.0,
+        antenna_height=1.2,
+        terrain=Terrain(grade_across=0.06, undulation=0.04, wavelength=2.5),
+        elevation_sigma2=4e-4,
+        elevation_wander=(0.02, 120.0),
+        targets=[BuriedTarget(3.0, 1.0, 0.5, 6.0, 30.0, 0.0, 0.0, 0.3)],
+        field=FIELD,
+    )
+    result = process_survey(
+        sim.to_survey(), emi_channel="EM61", emi_height=0.4, antenna_height=1.2, lag=0.0
+    )
+    estimate = result.correction.parameters["position_error_m"]
+    default = AnomalySettings()
+    assert estimate > default.emi_position_error
+    assert result.parameters["emi_position_error"] == estimate
+    assert result.parameters["mag_position_error"] == max(estimate, default.mag_position_error)
