@@ -30,7 +30,9 @@ from ._lag_estimate import (
 )
 from ._lag_result import LagEstimate
 from ._latency import (
+    EXTRAPOLATION_FIXES,
     GAP_FACTOR,
+    LAG_ENDS,
     LAG_INTERPOLATIONS,
     RetimedTrack,
     retime_by_distance,
@@ -115,7 +117,9 @@ __all__ = [
     "Correction",
     "correct",
     "segment_lowpass",
+    "EXTRAPOLATION_FIXES",
     "GAP_FACTOR",
+    "LAG_ENDS",
     "LAG_INTERPOLATIONS",
     "LAG_DISTANCE_SEARCH",
     "LAG_SEARCH",

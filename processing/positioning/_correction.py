@@ -210,8 +210,8 @@ def correct(
         Known receiver latency (s, positive when the receiver reports late;
         ``docs/conventions.md``, "Time"): before the method runs, each row takes the
         logged track's position (and elevation) at its time + ``lag``
-        (:func:`processing.positioning.retime_positions`, within the survey's lines,
-        never across a gap). Needs a time column. ``0`` or None: no re-timing.
+        (:func:`processing.positioning.retime_positions`, across a line change only
+        where logging ran on, never across a gap). Needs a time column. ``0`` or None: no re-timing.
     lag_distance : float, optional
         The latency as a distance along track (m), for distance-triggered files without
         time (:func:`processing.positioning.retime_by_distance`). Not with ``lag``.
@@ -231,8 +231,12 @@ def correct(
         (:func:`processing.positioning.tilt_for_correction`); and the
         latency applied: ``latency_s`` (or ``latency_distance_m``), its
         ``latency_interval_s`` (None for a given lag), ``latency_source`` (``"given"``
-        or ``"none"``) and ``latency_rows_kept``, the rows whose shifted instant fell
-        beyond their line's ends or into a gap and kept their logged position; and the
+        or ``"none"``); the rows whose shifted instant fell beyond their line's end take
+        the track across the line change when logging ran on without a gap
+        (``latency_rows_bridged``), else its last fixes extrapolated
+        (``latency_rows_extrapolated``; ``ends="extend"`` of
+        :func:`processing.positioning.retime_positions`), and ``latency_rows_kept``
+        those that kept their logged position (a segment of one fix); and the
         fix-quality weights of the motion-aware methods (``fix_weights``, ``fix_types``,
         ``fix_weight_range``; :func:`processing.positioning.fix_noise_scale`).
 
@@ -325,7 +329,8 @@ def _with_latency(survey, lag, lag_distance):
         return survey, none
     if float(lag if lag is not None else lag_distance) == 0:
         key = "latency_s" if lag is not None else "latency_distance_m"
-        return survey, {**none, key: 0.0, "latency_source": "given", "latency_rows_kept": 0}
+        record = {**none, key: 0.0, "latency_source": "given", "latency_rows_kept": 0}
+        return survey, {**record, "latency_rows_bridged": 0, "latency_rows_extrapolated": 0}
     up = survey.get("elevation")
     line = survey.get("line")
     ok = survey.has_fix
@@ -333,14 +338,21 @@ def _with_latency(survey, lag, lag_distance):
     north = np.where(ok, survey.northing, np.nan)
     if lag is not None:
         shifted = retime_positions(
-            survey.get("time"), east, north, float(lag), upward=up, segment=line
+            survey.get("time"), east, north, float(lag), upward=up, segment=line, ends="extend"
         )
         record = {"latency_s": float(lag), "latency_interval_s": None}
     else:
-        shifted = retime_by_distance(east, north, float(lag_distance), upward=up, segment=line)
+        shifted = retime_by_distance(
+            east, north, float(lag_distance), upward=up, segment=line, ends="extend"
+        )
         record = {"latency_s": None, "latency_distance_m": float(lag_distance)}
         record["latency_interval_s"] = None
     record.update(latency_source="given", latency_rows_kept=int(shifted.kept.sum()))
+    # rows beyond a line's end: across the line change, or extrapolated at a real gap
+    record.update(
+        latency_rows_bridged=int(shifted.bridged.sum()),
+        latency_rows_extrapolated=int(shifted.extrapolated.sum()),
+    )
     columns = {
         "easting": np.where(ok, shifted.easting, survey.easting),
         "northing": np.where(ok, shifted.northing, survey.northing),

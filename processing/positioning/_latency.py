@@ -21,7 +21,9 @@ from .._validation import check_number, check_option
 from ..errors import SurveyError
 
 __all__ = [
+    "EXTRAPOLATION_FIXES",
     "GAP_FACTOR",
+    "LAG_ENDS",
     "LAG_INTERPOLATIONS",
     "RetimedTrack",
     "retime_by_distance",
@@ -34,6 +36,17 @@ GAP_FACTOR = 5.0
 #: How positions are interpolated along the track: piecewise linear, or a cubic spline
 #: per segment (segments of fewer than four fixes fall back to linear).
 LAG_INTERPOLATIONS = ("linear", "cubic")
+#: What a row whose shifted instant falls beyond its segment's end gets: ``"keep"`` its
+#: logged position (still carrying the lag), or ``"extend"``: the track across a line
+#: change the receiver logged through without a gap (its track is continuous in time
+#: whatever the line labels say), else, at a real gap or the survey's ends, the track
+#: extrapolated by a straight line through its last (first) fixes.
+LAG_ENDS = ("keep", "extend")
+#: The fixes (distinct instants) a segment's end is extrapolated from: a least-squares
+#: line through the last (first) six. Fewer leave the fixes' noise 2.5 times larger a
+#: lag's extent beyond the end; more bend less with the track (measured against the
+#: simulator's truth on forward runs and turns, 10 Hz, lags 0.15-0.3 s).
+EXTRAPOLATION_FIXES = 6
 
 
 @dataclass(frozen=True, eq=False)
@@ -53,6 +66,12 @@ class RetimedTrack:
         True where a row with a position (and time) kept its own position because the
         shifted instant fell beyond its segment's end or into a gap: those positions
         still carry the lag.
+    bridged : numpy.ndarray of bool
+        True where the shifted instant fell beyond the row's line but the track ran on
+        into the next line without a gap (``ends="extend"``): interpolated across it.
+    extrapolated : numpy.ndarray of bool
+        True where the shifted instant fell beyond a real gap's or the survey's end and
+        the position was extrapolated along the track's last fixes (``ends="extend"``).
     lag : float
         The shift applied: seconds (:func:`retime_positions`) or metres
         (:func:`retime_by_distance`).
@@ -64,6 +83,8 @@ class RetimedTrack:
     retimed: np.ndarray
     kept: np.ndarray
     lag: float
+    bridged: np.ndarray | None = None
+    extrapolated: np.ndarray | None = None
 
 
 # --------------------------------------------------------------------------- re-timing
@@ -148,7 +169,58 @@ def retime_sorted(key, columns, shift, brk, interpolation):
     return out, inside
 
 
-def _retime(key, easting, northing, shift, *, upward, segment, gap_factor, interpolation, sort):
+def extrapolate_ends(key, columns, shift, brk, rows, fixes=EXTRAPOLATION_FIXES):
+    """Rows ``rows`` (beyond their segment's ends) extrapolated along the segment's end.
+
+    ``key`` sorted, ``brk`` as for :func:`retime_sorted`; each row's ``key + shift`` is
+    taken from a least-squares straight line through the ``fixes`` distinct instants at
+    the end of its segment it lies beyond (each instant at its rows' mean position).
+    Returns the columns and the rows moved (a segment of one instant is not moved).
+    """
+    label = np.concatenate([[0], np.cumsum(brk)])
+    out = [c.copy() for c in columns]
+    moved = np.zeros(key.size, bool)
+    query = key + shift
+    for seg in np.unique(label[rows]):
+        members = np.flatnonzero(label == seg)
+        knots, point = np.unique(key[members], return_inverse=True)
+        if knots.size < 2:
+            continue
+        late = rows[members] & (query[members] > knots[-1])
+        early = rows[members] & (query[members] < knots[0])
+        for todo, use in ((members[late], knots[-fixes:]), (members[early], knots[:fixes])):
+            if not todo.size:
+                continue
+            centre = use.mean()
+            for o, c in zip(out, columns, strict=True):
+                mean = np.bincount(point, c[members]) / np.bincount(point)
+                mean = mean[np.searchsorted(knots, use)]
+                slope, offset = np.polyfit(use - centre, mean, 1)
+                o[todo] = offset + slope * (query[todo] - centre)
+            moved[todo] = True
+    return out, moved
+
+
+def _extend(key, sub, shifted, inside, shift, gap_brk, interpolation):
+    """Rows beyond their segment (``ends="extend"``): bridged, else extrapolated.
+
+    Bridged across a line change logged without a gap; else (a real gap, the survey's
+    ends) extrapolated. Returns the columns, bridged and extrapolated.
+    """
+    across, through = retime_sorted(key, sub, shift, gap_brk, interpolation)
+    bridged = through & ~inside
+    out = [np.where(bridged, a, s) for a, s in zip(across, shifted, strict=True)]
+    rest = ~inside & ~bridged
+    if not rest.any():
+        return out, bridged, np.zeros(key.size, bool)
+    ends, extrapolated = extrapolate_ends(key, sub, shift, gap_brk, rest)
+    out = [np.where(extrapolated, e, o) for e, o in zip(ends, out, strict=True)]
+    return out, bridged, extrapolated
+
+
+def _retime(
+    key, easting, northing, shift, *, upward, segment, gap_factor, interpolation, sort, ends="keep"
+):
     n = easting.shape[0]
     columns = [easting, northing] + ([] if upward is None else [upward])
     valid = np.isfinite(key) & np.isfinite(easting) & np.isfinite(northing)
@@ -157,6 +229,7 @@ def _retime(key, easting, northing, shift, *, upward, segment, gap_factor, inter
         idx = idx[np.argsort(key[idx], kind="stable")]
     out = [c.copy() for c in columns]
     moved = np.zeros(n, bool)
+    bridged, extrapolated = np.zeros(n, bool), np.zeros(n, bool)
     if idx.size:
         seg = None if segment is None else np.asarray(segment)[idx]
         brk = track_breaks(key[idx], seg, gap_factor)
@@ -169,12 +242,18 @@ def _retime(key, easting, northing, shift, *, upward, segment, gap_factor, inter
                 ok = np.isfinite(z)
                 sub[2] = np.interp(key[idx], key[idx][ok], z[ok])
         shifted, inside = retime_sorted(key[idx], sub, float(shift), brk, interpolation)
+        if ends == "extend" and shift != 0:
+            gap_brk = track_breaks(key[idx], None, gap_factor)
+            shifted, over, beyond = _extend(
+                key[idx], sub, shifted, inside, float(shift), gap_brk, interpolation
+            )
+            bridged[idx], extrapolated[idx] = over, beyond
         for o, s in zip(out, shifted, strict=True):
             o[idx] = s
         if upward is not None:
             out[2][idx[~np.isfinite(upward[idx])]] = np.nan
         moved[idx] = inside
-    kept = valid & ~moved
+    kept = valid & ~moved & ~bridged & ~extrapolated
     return RetimedTrack(
         easting=out[0],
         northing=out[1],
@@ -182,14 +261,17 @@ def _retime(key, easting, northing, shift, *, upward, segment, gap_factor, inter
         retimed=moved,
         kept=kept,
         lag=float(shift),
+        bridged=bridged,
+        extrapolated=extrapolated,
     )
 
 
-def _check_common(gap_factor, interpolation):
+def _check_common(gap_factor, interpolation, ends):
     gap_factor = check_number(
         "gap_factor", gap_factor, low=1.0, fix="pass a multiple of the median step, e.g. 5"
     )
     check_option("interpolation", interpolation, LAG_INTERPOLATIONS)
+    check_option("ends", ends, LAG_ENDS)
     return gap_factor
 
 
@@ -203,6 +285,7 @@ def retime_positions(
     segment=None,
     gap_factor=GAP_FACTOR,
     interpolation="linear",
+    ends="keep",
 ):
     """Give each reading the position the track had ``lag`` seconds after its time stamp.
 
@@ -233,6 +316,11 @@ def retime_positions(
         A time step more than this many median steps is a gap (default :data:`GAP_FACTOR`).
     interpolation : {"linear", "cubic"}
         How the track is interpolated between fixes.
+    ends : {"keep", "extend"}
+        A row whose t + lag lies beyond its segment's end: ``"keep"`` its position
+        (flagged ``kept``), or ``"extend"``: across a line change the receiver logged
+        through without a gap (flagged ``bridged``), else extrapolated along the last
+        :data:`EXTRAPOLATION_FIXES` fixes (``extrapolated``; at most ``|lag|`` beyond).
 
     Returns
     -------
@@ -244,6 +332,8 @@ def retime_positions(
     >>> r = retime_positions(t, [0.0, 0.05, 0.1, 0.15, 0.2], [0.0] * 5, 0.1)
     >>> r.easting.round(3).tolist(), r.kept.tolist()
     ([0.05, 0.1, 0.15, 0.2, 0.2], [False, False, False, False, True])
+    >>> retime_positions(t, [0.0, 0.05, 0.1, 0.15, 0.2], [0.0] * 5, 0.1, ends="extend").easting
+    array([0.05, 0.1 , 0.15, 0.2 , 0.25])
     """
     east = as_column("easting", easting)
     n = east.shape[0]
@@ -251,7 +341,7 @@ def retime_positions(
     key = as_column("time", time, n)
     up = None if upward is None else as_column("upward", upward, n)
     lag = check_number("lag", lag, unit=" s", fix="pass the receiver latency in seconds")
-    gap_factor = _check_common(gap_factor, interpolation)
+    gap_factor = _check_common(gap_factor, interpolation, ends)
     return _retime(
         key,
         east,
@@ -262,6 +352,7 @@ def retime_positions(
         gap_factor=gap_factor,
         interpolation=interpolation,
         sort=True,
+        ends=ends,
     )
 
 
@@ -274,6 +365,7 @@ def retime_by_distance(
     segment=None,
     gap_factor=GAP_FACTOR,
     interpolation="linear",
+    ends="keep",
 ):
     """Shift each position ``lag_distance`` metres along the track (distance-triggered files).
 
@@ -298,6 +390,8 @@ def retime_by_distance(
         A step more than this many median steps is a gap.
     interpolation : {"linear", "cubic"}
         How the track is interpolated between fixes.
+    ends : {"keep", "extend"}
+        As for :func:`retime_positions`, with distance along track for time.
 
     Returns
     -------
@@ -316,7 +410,7 @@ def retime_by_distance(
     lag_distance = check_number(
         "lag_distance", lag_distance, unit=" m", fix="pass the shift along track in metres"
     )
-    gap_factor = _check_common(gap_factor, interpolation)
+    gap_factor = _check_common(gap_factor, interpolation, ends)
     return _retime(
         track_distance(east, north),
         east,
@@ -327,4 +421,5 @@ def retime_by_distance(
         gap_factor=gap_factor,
         interpolation=interpolation,
         sort=False,
+        ends=ends,
     )
