@@ -7,10 +7,17 @@ in metres along track by :func:`processing.positioning.estimate_lag_distance` wh
 survey has no time stamps) and the positions are re-timed (or shifted) by it; when it
 cannot be estimated (no passes in opposite directions, no anomaly seen on both), or its
 interval holds 0 (no evidence of a lag), the reason is recorded and no lag is applied.
+
+A lag in seconds estimated on the logged positions is then refined once
+(:func:`refine_estimate`): the logged fixes are noisy and still tilted, which blurs where
+each anomaly peaks, so the residual lag is estimated again on the track corrected with
+the first estimate (re-timed, smoothed, tilt taken out), and the sum applied.
 The sign of the lag: ``docs/conventions.md`` ("Time").
 """
 
 from __future__ import annotations
+
+import dataclasses
 
 import numpy as np
 
@@ -18,10 +25,21 @@ from .._validation import sensor_offset_table
 from ..positioning import correct, estimate_lag, estimate_lag_distance
 from ._sensor_offsets import offset_lag_estimate, sensor_offset_record
 
-__all__ = ["LATENCY_KEYS", "correct_with_latency", "estimate_record", "survey_lag_estimate"]
+__all__ = [
+    "LATENCY_KEYS",
+    "LAG_REFINEMENTS",
+    "correct_with_latency",
+    "estimate_record",
+    "refine_estimate",
+    "survey_lag_estimate",
+]
 
 #: The latency record :func:`correct_with_latency` puts in the parameters.
 LATENCY_KEYS = ("latency_s", "latency_interval_s", "latency_source", "latency_reason")
+#: Times an estimated lag (s) is refined on the corrected track. One took the largest
+#: error over seeds 101-108 and 201-212 of the held-out-like surveys from 0.105 s to
+#: 0.050 s; a second moved it by less than its interval's width, either way.
+LAG_REFINEMENTS = 1
 
 
 def survey_lag_estimate(survey, channels):
@@ -90,6 +108,70 @@ def estimate_record(estimate):
     return record, {"lag" if seconds else "lag_distance": float(estimate.lag)}
 
 
+def _lag_estimate(survey, channels, offsets):
+    """The herringbone estimate, each channel seen where its sensor was."""
+    named = [c for c in channels if c is not None]
+    # each channel seen at its sensor: a forward offset would pass for a lag
+    if offsets:
+        return offset_lag_estimate(survey, named, offsets)
+    return survey_lag_estimate(survey, named)
+
+
+def refine_estimate(survey, correction, estimate, channels, offsets=None):
+    """The lag re-estimated on the track corrected with ``estimate``: first plus residual.
+
+    The first estimate is made on the logged fixes, whose noise and uncorrected tilt
+    blur where the anomalies peak. The corrected track (re-timed by the first lag,
+    smoothed, tilt taken out) places them better; the herringbone left on it is the
+    residual lag, ``lag - estimate.lag`` (``docs/conventions.md``, "Time"), since the
+    corrected positions already belong to t + ``estimate.lag``.
+
+    Parameters
+    ----------
+    survey : Survey
+    correction : Correction
+        ``survey`` corrected with the lag ``estimate.lag`` (seconds).
+    estimate : processing.positioning.LagEstimate
+        The first estimate (in seconds).
+    channels : sequence of str
+    offsets : dict, optional
+        Sensor offsets by channel (:func:`processing._validation.sensor_offset_table`).
+
+    Returns
+    -------
+    estimate : processing.positioning.LagEstimate
+        The total lag and its interval (the residual's, moved by the first lag), or the
+        first estimate when the residual cannot be estimated.
+    record : dict
+        ``latency_refined`` (bool), ``latency_first_estimate_s``, ``latency_residual_s``
+        (None when not refined) and ``latency_refined_reason`` (why not, else None).
+    """
+    first = float(estimate.lag)
+    fixes = survey.fixes.assign(easting=correction.easting, northing=correction.northing)
+    residual = _lag_estimate(dataclasses.replace(survey, fixes=fixes), channels, offsets or {})
+    record = {"latency_first_estimate_s": first}
+    if not residual.estimated:
+        record.update(
+            latency_refined=False,
+            latency_residual_s=None,
+            latency_refined_reason=f"on the corrected track: {residual.reason}",
+        )
+        return estimate, record
+    low, high = residual.interval
+    total = dataclasses.replace(
+        residual,
+        lag=first + float(residual.lag),
+        interval=(first + float(low), first + float(high)),
+        lags=first + residual.lags,
+    )
+    record.update(
+        latency_refined=True,
+        latency_residual_s=float(residual.lag),
+        latency_refined_reason=None,
+    )
+    return total, record
+
+
 def correct_with_latency(
     survey,
     method,
@@ -99,6 +181,7 @@ def correct_with_latency(
     lag_distance=None,
     estimate=None,
     sensor_offsets=None,
+    refine=LAG_REFINEMENTS,
     **mast,
 ):
     """Correct the positions with the latency given, else estimated, else none.
@@ -136,7 +219,12 @@ def correct_with_latency(
         ``latency_distance_m`` and ``latency_distance_interval_m`` for a lag in metres,
         ``latency_source`` (``"given"``, ``"estimated"`` or ``"none"``),
         ``latency_reason`` (why none, else None) and, when estimated, how
-        (``latency_method``, ``latency_passes``, ...). Its ``parameters`` also hold
+        (``latency_method``, ``latency_passes``, ...; ``latency_estimated_on``: the
+        ``"logged track"``, or the ``"corrected track"`` after ``latency_refinements``
+        refinements, with ``latency_first_estimate_s`` and ``latency_residual_s`` of
+        the last; ``latency_refined_reason`` when one could not be made). The rows
+        beyond a line's end: ``latency_rows_bridged``, ``latency_rows_extrapolated``,
+        ``latency_rows_kept`` (:func:`processing.correct`). Its ``parameters`` also hold
         ``sensor_offsets`` and ``sensor_heading_source``
         (:func:`processing.workflow._sensor_offsets.sensor_offset_record`).
     record : dict
@@ -148,17 +236,23 @@ def correct_with_latency(
         correction.parameters.setdefault("latency_reason", None)
     else:
         if estimate is None:
-            named = [c for c in channels if c is not None]
-            # each channel seen at its sensor: a forward offset would pass for a lag
-            estimate = (
-                offset_lag_estimate(survey, named, offsets)
-                if offsets
-                else survey_lag_estimate(survey, named)
-            )
+            estimate = _lag_estimate(survey, channels, offsets)
         record, shift = estimate_record(estimate)
         correction = correct(survey, method, **shift, **mast)
-        kept = correction.parameters.get("latency_rows_kept", 0)
-        correction.parameters.update(record, latency_rows_kept=kept)
+        how = {"latency_estimated_on": "logged track", "latency_refinements": 0}
+        for _ in range(refine if "lag" in shift else 0):
+            better, refined = refine_estimate(survey, correction, estimate, channels, offsets)
+            how.update(refined)
+            if not refined["latency_refined"]:
+                break
+            estimate = better
+            how.update(latency_estimated_on="corrected track")
+            how["latency_refinements"] += 1
+            record, shift = estimate_record(estimate)
+            correction = correct(survey, method, **shift, **mast)
+        rows = ("latency_rows_kept", "latency_rows_bridged", "latency_rows_extrapolated")
+        counts = {k: correction.parameters.get(k, 0) for k in rows}
+        correction.parameters.update(record, **counts, **how)
         correction.parameters.setdefault("latency_reason", None)
     correction.parameters.update(sensor_offset_record(survey, channels, offsets))
     record = {
