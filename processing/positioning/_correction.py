@@ -157,6 +157,7 @@ def correct(
     lag_distance=None,
     wheelbase=None,
     track_width=None,
+    lag_ends="keep",
 ):
     """Correct the GPS positions of a survey.
 
@@ -215,6 +216,10 @@ def correct(
     lag_distance : float, optional
         The latency as a distance along track (m), for distance-triggered files without
         time (:func:`processing.positioning.retime_by_distance`). Not with ``lag``.
+    lag_ends : {"keep", "extend"}
+        Rows whose shifted instant falls beyond their line's end: keep their logged
+        position, or ``"extend"``: the track across a line change logged without a gap,
+        else extrapolated (``ends`` of :func:`processing.positioning.retime_positions`).
     wheelbase, track_width : float
         The cart's front-to-rear and left-to-right wheel distances (m), for the terrain
         tilt of ``smoother`` without an IMU; None: 0.5 and 1.0 m, an EM61-MK2 trailer
@@ -234,9 +239,8 @@ def correct(
         or ``"none"``); the rows whose shifted instant fell beyond their line's end take
         the track across the line change when logging ran on without a gap
         (``latency_rows_bridged``), else its last fixes extrapolated
-        (``latency_rows_extrapolated``; ``ends="extend"`` of
-        :func:`processing.positioning.retime_positions`), and ``latency_rows_kept``
-        those that kept their logged position (a segment of one fix); and the
+        (``latency_rows_extrapolated``; ``lag_ends="extend"``), and ``latency_rows_kept``
+        those that kept their logged position; and the
         fix-quality weights of the motion-aware methods (``fix_weights``, ``fix_types``,
         ``fix_weight_range``; :func:`processing.positioning.fix_noise_scale`).
 
@@ -264,7 +268,7 @@ def correct(
         wheelbase=wheelbase,
         track_width=track_width,
     )
-    survey, latency = _with_latency(survey, lag, lag_distance)
+    survey, latency = _with_latency(survey, lag, lag_distance, lag_ends)
     resolved = _resolve(method, survey, antenna_height)
     tilt = _tilt_source(resolved, survey, antenna_height)
     params = {"method": resolved, "requested_method": method, **tilt, **latency}
@@ -317,7 +321,7 @@ def correct(
     return Correction(east, north, resolved, params)
 
 
-def _with_latency(survey, lag, lag_distance):
+def _with_latency(survey, lag, lag_distance, ends="keep"):
     """The survey with its fixes re-timed by a given latency, and the provenance record.
 
     The survey's ``line`` column, when it has one, breaks the track as a gap does.
@@ -338,12 +342,12 @@ def _with_latency(survey, lag, lag_distance):
     north = np.where(ok, survey.northing, np.nan)
     if lag is not None:
         shifted = retime_positions(
-            survey.get("time"), east, north, float(lag), upward=up, segment=line, ends="extend"
+            survey.get("time"), east, north, float(lag), upward=up, segment=line, ends=ends
         )
         record = {"latency_s": float(lag), "latency_interval_s": None}
     else:
         shifted = retime_by_distance(
-            east, north, float(lag_distance), upward=up, segment=line, ends="extend"
+            east, north, float(lag_distance), upward=up, segment=line, ends=ends
         )
         record = {"latency_s": None, "latency_distance_m": float(lag_distance)}
         record["latency_interval_s"] = None

@@ -182,6 +182,7 @@ def correct_with_latency(
     estimate=None,
     sensor_offsets=None,
     refine=LAG_REFINEMENTS,
+    lag_ends="keep",
     **mast,
 ):
     """Correct the positions with the latency given, else estimated, else none.
@@ -232,13 +233,14 @@ def correct_with_latency(
     """
     offsets = sensor_offset_table(sensor_offsets, channels, path=survey.source)
     if lag is not None or lag_distance is not None:
-        correction = correct(survey, method, lag=lag, lag_distance=lag_distance, **mast)
+        given = dict(lag=lag, lag_distance=lag_distance, lag_ends=lag_ends)
+        correction = correct(survey, method, **given, **mast)
         correction.parameters.setdefault("latency_reason", None)
     else:
         if estimate is None:
             estimate = _lag_estimate(survey, channels, offsets)
         record, shift = estimate_record(estimate)
-        correction = correct(survey, method, **shift, **mast)
+        correction = correct(survey, method, **shift, lag_ends=lag_ends, **mast)
         how = {"latency_estimated_on": "logged track", "latency_refinements": 0}
         for _ in range(refine if "lag" in shift else 0):
             better, refined = refine_estimate(survey, correction, estimate, channels, offsets)
@@ -249,7 +251,7 @@ def correct_with_latency(
             how.update(latency_estimated_on="corrected track")
             how["latency_refinements"] += 1
             record, shift = estimate_record(estimate)
-            correction = correct(survey, method, **shift, **mast)
+            correction = correct(survey, method, **shift, lag_ends=lag_ends, **mast)
         rows = ("latency_rows_kept", "latency_rows_bridged", "latency_rows_extrapolated")
         counts = {k: correction.parameters.get(k, 0) for k in rows}
         correction.parameters.update(record, **counts, **how)

@@ -90,7 +90,7 @@ def test_distance_lag_extends_the_same_way():
 
 def test_correct_with_the_true_lag_leaves_no_lag_at_line_ends(late):
     sim, lagged = late
-    c = correct(lagged.to_survey(), antenna_height=1.2, lag=LAG)
+    c = correct(lagged.to_survey(), antenna_height=1.2, lag=LAG, lag_ends="extend")
     p = c.parameters
     assert p["latency_rows_kept"] == 0
     assert p["latency_rows_bridged"] >= 12 and p["latency_rows_extrapolated"] > 0
