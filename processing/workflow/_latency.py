@@ -245,6 +245,15 @@ def correct_with_latency(
         for _ in range(refine if "lag" in shift else 0):
             better, refined = refine_estimate(survey, correction, estimate, channels, offsets)
             how.update(refined)
+            if refined["latency_refined"] and not better.significant:
+                # a residual too uncertain to confirm the lag must not take it away
+                low, high = better.interval
+                refined.update(
+                    latency_refined=False,
+                    latency_refined_reason=f"the refined interval {low:.3f} to {high:.3f} s "
+                    "holds 0: the first estimate is kept",
+                )
+                how.update(refined)
             if not refined["latency_refined"]:
                 break
             estimate = better
