@@ -157,6 +157,7 @@ def correct(
     lag_distance=None,
     wheelbase=None,
     track_width=None,
+    lag_ends="keep",
 ):
     """Correct the GPS positions of a survey.
 
@@ -210,11 +211,15 @@ def correct(
         Known receiver latency (s, positive when the receiver reports late;
         ``docs/conventions.md``, "Time"): before the method runs, each row takes the
         logged track's position (and elevation) at its time + ``lag``
-        (:func:`processing.positioning.retime_positions`, within the survey's lines,
-        never across a gap). Needs a time column. ``0`` or None: no re-timing.
+        (:func:`processing.positioning.retime_positions`, across a line change only
+        where logging ran on, never across a gap). Needs a time column. ``0`` or None: no re-timing.
     lag_distance : float, optional
         The latency as a distance along track (m), for distance-triggered files without
         time (:func:`processing.positioning.retime_by_distance`). Not with ``lag``.
+    lag_ends : {"keep", "extend"}
+        Rows whose shifted instant falls beyond their line's end: keep their logged
+        position, or ``"extend"``: the track across a line change logged without a gap,
+        else extrapolated (``ends`` of :func:`processing.positioning.retime_positions`).
     wheelbase, track_width : float
         The cart's front-to-rear and left-to-right wheel distances (m), for the terrain
         tilt of ``smoother`` without an IMU; None: 0.5 and 1.0 m, an EM61-MK2 trailer
@@ -231,12 +236,14 @@ def correct(
         (:func:`processing.positioning.tilt_for_correction`); and the
         latency applied: ``latency_s`` (or ``latency_distance_m``), its
         ``latency_interval_s`` (None for a given lag), ``latency_source`` (``"given"``
-        or ``"none"``) and ``latency_rows_kept``, the rows whose shifted instant fell
-        beyond their line's ends or into a gap and kept their logged position; the
-        position error the terrain tilt leaves (``position_error_m``, m per axis, the
-        mast times the tilt's uncertainty, :func:`processing.positioning.lever_arm_error`;
-        the fits count it); and the fix-quality weights of the motion-aware methods
-        (``fix_weights``, ``fix_types``,
+        or ``"none"``); the rows whose shifted instant fell beyond their line's end take
+        the track across the line change when logging ran on without a gap
+        (``latency_rows_bridged``), else its last fixes extrapolated
+        (``latency_rows_extrapolated``; ``lag_ends="extend"``), and ``latency_rows_kept``
+        those that kept their logged position; the position error the terrain tilt
+        leaves (``position_error_m``, m per axis, the mast times the tilt's uncertainty,
+        :func:`processing.positioning.lever_arm_error`; the fits count it); and the
+        fix-quality weights of the motion-aware methods (``fix_weights``, ``fix_types``,
         ``fix_weight_range``; :func:`processing.positioning.fix_noise_scale`).
 
     Examples
@@ -263,7 +270,7 @@ def correct(
         wheelbase=wheelbase,
         track_width=track_width,
     )
-    survey, latency = _with_latency(survey, lag, lag_distance)
+    survey, latency = _with_latency(survey, lag, lag_distance, lag_ends)
     resolved = _resolve(method, survey, antenna_height)
     tilt = _tilt_source(resolved, survey, antenna_height)
     params = {"method": resolved, "requested_method": method, **tilt, **latency}
@@ -316,7 +323,7 @@ def correct(
     return Correction(east, north, resolved, params)
 
 
-def _with_latency(survey, lag, lag_distance):
+def _with_latency(survey, lag, lag_distance, ends="keep"):
     """The survey with its fixes re-timed by a given latency, and the provenance record.
 
     The survey's ``line`` column, when it has one, breaks the track as a gap does.
@@ -328,7 +335,8 @@ def _with_latency(survey, lag, lag_distance):
         return survey, none
     if float(lag if lag is not None else lag_distance) == 0:
         key = "latency_s" if lag is not None else "latency_distance_m"
-        return survey, {**none, key: 0.0, "latency_source": "given", "latency_rows_kept": 0}
+        record = {**none, key: 0.0, "latency_source": "given", "latency_rows_kept": 0}
+        return survey, {**record, "latency_rows_bridged": 0, "latency_rows_extrapolated": 0}
     up = survey.get("elevation")
     line = survey.get("line")
     ok = survey.has_fix
@@ -336,14 +344,21 @@ def _with_latency(survey, lag, lag_distance):
     north = np.where(ok, survey.northing, np.nan)
     if lag is not None:
         shifted = retime_positions(
-            survey.get("time"), east, north, float(lag), upward=up, segment=line
+            survey.get("time"), east, north, float(lag), upward=up, segment=line, ends=ends
         )
         record = {"latency_s": float(lag), "latency_interval_s": None}
     else:
-        shifted = retime_by_distance(east, north, float(lag_distance), upward=up, segment=line)
+        shifted = retime_by_distance(
+            east, north, float(lag_distance), upward=up, segment=line, ends=ends
+        )
         record = {"latency_s": None, "latency_distance_m": float(lag_distance)}
         record["latency_interval_s"] = None
     record.update(latency_source="given", latency_rows_kept=int(shifted.kept.sum()))
+    # rows beyond a line's end: across the line change, or extrapolated at a real gap
+    record.update(
+        latency_rows_bridged=int(shifted.bridged.sum()),
+        latency_rows_extrapolated=int(shifted.extrapolated.sum()),
+    )
     columns = {
         "easting": np.where(ok, shifted.easting, survey.easting),
         "northing": np.where(ok, shifted.northing, survey.northing),
