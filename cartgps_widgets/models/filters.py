@@ -208,7 +208,7 @@ class FiltersModel(PanelModel):
         -------
         processing.positioning.LagEstimate
         """
-        from processing.workflow import estimate_record, survey_lag_estimate
+        from processing.workflow import correct_with_latency, estimate_record, survey_lag_estimate
 
         with self.task("estimating the receiver latency"):
             survey = self.shared.require_survey()
@@ -216,10 +216,19 @@ class FiltersModel(PanelModel):
             record, shift = estimate_record(estimate)
             seconds = estimate.unit == "s"
             value = float(next(iter(shift.values()), 0.0))
+            interval = tuple(estimate.interval) if estimate.estimated else None
+            if seconds and shift:
+                # the lag cartgps process applies: this estimate refined on the corrected track
+                _, record = correct_with_latency(
+                    survey, self.method, estimate=estimate, antenna_height=self.antenna_height
+                )
+                value = float(record["latency_s"] or 0.0)
+                interval = record.get("latency_interval_s")
+                interval = tuple(interval) if interval is not None else None
             self._filled = (value, None) if seconds else (None, value)
             self.lag_estimate = estimate
             self.lag, self.lag_distance = self._filled
-            self.lag_interval = tuple(estimate.interval) if estimate.estimated else None
+            self.lag_interval = interval
             self.status = f"receiver latency: {latency_text(record)}"
         return estimate
 

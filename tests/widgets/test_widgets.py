@@ -406,7 +406,10 @@ def test_filters_estimate_lag_fills_it_and_the_later_panels_use_it(late_sim, tmp
     f.method = "raw"
     assert f.lag is None and f.lag_channels() == ["EM61", "MAG"]
     estimate = f.estimate_lag()
-    assert estimate.estimated and f.lag == estimate.lag_s and f.lag_distance is None
+    assert estimate.estimated and f.lag_distance is None
+    # the field holds the lag the correction applies: the estimate refined on its track
+    refined = processing.workflow.correct_with_latency(late, "raw", estimate=estimate)[1]
+    assert f.lag == refined["latency_s"] and refined["latency_first_estimate_s"] == estimate.lag_s
     assert abs(f.lag - 0.25) <= 0.03, (f.lag, f.lag_interval)
     low, high = f.lag_interval
     assert 0 < low <= f.lag <= high and "estimated" in f.status
