@@ -220,7 +220,11 @@ class FiltersModel(PanelModel):
             if seconds and shift:
                 # the lag cartgps process applies: this estimate refined on the corrected track
                 _, record = correct_with_latency(
-                    survey, self.method, estimate=estimate, antenna_height=self.antenna_height
+                    survey,
+                    self.method,
+                    self.lag_channels(),
+                    estimate=estimate,
+                    antenna_height=self.antenna_height,
                 )
                 value = float(record["latency_s"] or 0.0)
                 interval = record.get("latency_interval_s")
@@ -247,7 +251,8 @@ class FiltersModel(PanelModel):
             lag = {"estimate": self.lag_estimate}
         elif (self.lag, self.lag_distance) == self._filled:
             lag = {"estimate": self.lag_estimate}
-        return correct_with_latency(survey, method, **lag, **mast)[0]
+        # the channels too: the estimate is refined on them, as cartgps process does
+        return correct_with_latency(survey, method, self.lag_channels(), **lag, **mast)[0]
 
     def load_truth(self):
         """Read the truth file (given, or beside the survey); None when there is none."""

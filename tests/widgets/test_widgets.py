@@ -408,8 +408,10 @@ def test_filters_estimate_lag_fills_it_and_the_later_panels_use_it(late_sim, tmp
     estimate = f.estimate_lag()
     assert estimate.estimated and f.lag_distance is None
     # the field holds the lag the correction applies: the estimate refined on its track
-    refined = processing.workflow.correct_with_latency(late, "raw", estimate=estimate)[1]
-    assert f.lag == refined["latency_s"] and refined["latency_first_estimate_s"] == estimate.lag_s
+    channels = ["EM61", "MAG"]
+    refined = processing.workflow.correct_with_latency(late, "raw", channels, estimate=estimate)[1]
+    assert refined["latency_refined"] and refined["latency_first_estimate_s"] == estimate.lag_s
+    assert f.lag == refined["latency_s"]
     assert abs(f.lag - 0.25) <= 0.03, (f.lag, f.lag_interval)
     low, high = f.lag_interval
     assert 0 < low <= f.lag <= high and "estimated" in f.status
@@ -452,7 +454,12 @@ def test_filters_lag_unset_is_estimated_as_the_report_does(late_sim, survey):
     f = FiltersModel(WorkbenchState(survey=late), method="raw")
     c = f.apply()  # no lag set: estimated now, applied since significant
     assert c.parameters["latency_source"] == "estimated" and f.lag is None
-    assert f.lag_estimate is not None and c.parameters["latency_s"] == f.lag_estimate.lag_s
+    # that estimate, refined on the corrected track as cartgps process refines it
+    assert f.lag_estimate is not None and c.parameters["latency_refined"]
+    assert c.parameters["latency_first_estimate_s"] == f.lag_estimate.lag_s
+    assert c.parameters["latency_s"] == pytest.approx(
+        f.lag_estimate.lag_s + c.parameters["latency_residual_s"]
+    )
     # the example survey shows no significant lag: none applied, and why
     f.shared.survey = survey
     assert f.lag_estimate is None and f.latency == {}
