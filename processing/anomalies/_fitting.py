@@ -68,12 +68,15 @@ class AnomalyFits:
         Level (data units, per datum) removed on top of the levelled readings.
     radius : float
         The fit window radius (m).
+    sd : numpy.ndarray or None
+        Each datum's error the fits weighed it by (data units; NaN where unusable).
     """
 
     picks: pd.DataFrame
     rows: list
     level: np.ndarray
     radius: float
+    sd: np.ndarray | None = None
 
     @property
     def fits(self):
@@ -298,4 +301,4 @@ def fit_anomalies(
             "reliable": bool(fit.coherence >= settings.min_coherence and fit.converged),
         }
         rows.append((meta, fit, int(np.sum(groups == group))))
-    return AnomalyFits(found, rows, np.asarray(state[1], float), radius)
+    return AnomalyFits(found, rows, np.asarray(state[1], float), radius, sd)

@@ -28,6 +28,7 @@ from ._lag_estimate import (
     estimate_lag,
     estimate_lag_distance,
 )
+from ._lag_fits import FittedChannel, estimate_lag_from_fits
 from ._lag_result import LagEstimate
 from ._latency import (
     EXTRAPOLATION_FIXES,
@@ -128,6 +129,8 @@ __all__ = [
     "RetimedTrack",
     "estimate_lag",
     "estimate_lag_distance",
+    "FittedChannel",
+    "estimate_lag_from_fits",
     "retime_by_distance",
     "retime_positions",
     "HEIGHT_BLOCK_LENGTH",

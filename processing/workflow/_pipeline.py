@@ -9,6 +9,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+import numpy as np
 import pandas as pd
 
 from .._progress import as_progress
@@ -20,6 +21,7 @@ from ..anomalies import (
     grid_channel,
     levelled_readings,
 )
+from ._fit_lag import FIT_REFINEMENTS, fitted_channel, refine_lag_on_fits
 from ._latency import correct_with_latency
 from ._sensor_offsets import channel_positions
 
@@ -78,24 +80,27 @@ class ProcessResult:
     parameters: dict = field(default_factory=dict)
 
 
-def _fit_channels(survey, correction, sensors, settings, report):
-    """Level, grid, pick and fit each channel: (grids by channel, pick tables, fit rows).
+def _fit_channels(survey, correction, sensors, settings, report, span=(0.2, 1.0)):
+    """Level, grid, pick and fit each channel: grids by channel, pick tables, fit rows, ...
 
     ``sensors`` holds :func:`process_survey`'s channel, height and field arguments; each
     channel is placed where its sensor was (``correction.parameters["sensor_offsets"]``).
     The fits count the position error the correction estimates it left, when it is above
     the settings' (``position_error_m``; :meth:`AnomalySettings.with_position_error`);
-    the settings used are returned last.
+    the settings used are returned next, and last each channel's readings and fits
+    (:func:`processing.workflow._fit_lag.fitted_channel`) for the lag refinement. The
+    progress reported runs over ``span`` of ``report``'s.
     """
+    lo, hi = span
     settings = settings.with_position_error(correction.parameters.get("position_error_m"))
     given = (("emi", "emi_channel", "emi_height"), ("mag", "mag_channel", "mag_height"))
     channels = [(kind, sensors[c], sensors[h]) for kind, c, h in given if sensors[c] is not None]
     offsets = correction.parameters.get("sensor_offsets") or {}
-    grids, picks, rows = {}, [], []
+    grids, picks, rows, evidence = {}, [], [], []
     for k, (kind, channel, height) in enumerate(channels):
         east, north = channel_positions(survey, correction, **offsets.get(channel, {}))
         clean, noise = levelled_readings(survey, east, north, channel)
-        report(0.2 + 0.8 * k / len(channels), f"gridding {channel}")
+        report(lo + (hi - lo) * k / len(channels), f"gridding {channel}")
         grid = grid_channel(east, north, clean, settings=settings, crs=survey.crs, channel=channel)
         grids[channel] = grid
         fitted = fit_anomalies(
@@ -112,13 +117,41 @@ def _fit_channels(survey, correction, sensors, settings, report):
             field_declination=sensors["field_declination"],
             settings=settings,
             progress=lambda fraction, message, k=k: report(
-                0.2 + 0.8 * (k + 0.5 + 0.5 * fraction) / len(channels), message
+                lo + (hi - lo) * (k + 0.5 + 0.5 * fraction) / len(channels), message
             ),
         )
         picks.append(fitted.picks)
         rows.extend(fitted.rows)
-    report(1.0, "done")
-    return grids, picks, rows, settings
+        error = settings.position_error(kind)
+        evidence.append(fitted_channel(channel, east, north, clean, fitted, height, error))
+    return grids, picks, rows, settings, evidence
+
+
+def _fit_and_refine(
+    survey, correction, latency, sensors, settings, report, method, mast, estimated
+):
+    """The channels fitted, and an estimated lag refined on the fits (re-fitting if it moves).
+
+    Returns the correction, its latency record and :func:`_fit_channels`' tuple; progress
+    runs over 0.2-0.6 for the first fits and 0.6-1 for the re-fits when the lag is estimated.
+    """
+    first = (0.2, 0.6) if estimated else (0.2, 1.0)
+    fitted = _fit_channels(survey, correction, sensors, settings, report, first)
+    if not estimated:
+        return correction, latency, fitted
+    edges = np.linspace(0.6, 1.0, FIT_REFINEMENTS + 1)
+    spans = iter(zip(edges[:-1], edges[1:], strict=True))
+    # the fitted dipoles place the anomalies far better than their peaks did
+    return refine_lag_on_fits(
+        survey,
+        correction,
+        latency,
+        fitted,
+        lambda c: _fit_channels(survey, c, sensors, settings, report, next(spans)),
+        method=method,
+        channels=(sensors["emi_channel"], sensors["mag_channel"]),
+        mast=mast,
+    )
 
 
 def process_survey(
@@ -163,7 +196,8 @@ def process_survey(
         Earth's field direction (degrees), needed for a magnetic channel.
     method, antenna_height, antenna_offset, lag, lag_distance, wheelbase, track_width
         Correction, mast, latency, wheel distances (:func:`processing.correct`); no lag
-        given: estimated (:func:`processing.positioning.estimate_lag`), else none and why.
+        given: estimated (:func:`processing.positioning.estimate_lag`), else none and why,
+        refined on the fitted dipoles (:mod:`processing.workflow._fit_lag`).
     sensor_offsets : dict, optional
         ``{channel: (forward, left)}``: a sensor's offset (m) from the ground point.
     spacing, fit_radius, max_extra, n_sigma, residual_rounds, sweeps
@@ -192,7 +226,10 @@ def process_survey(
     correction, latency = correct_with_latency(survey, method, (emi_channel, mag_channel), **mast)
     # the correction may straighten one noisy pass into a line: no grid then either
     check_grid_area(correction.easting, correction.northing, spacing, path=survey.source)
-    grids, picks, rows, used = _fit_channels(survey, correction, sensors, settings, report)
+    steps = (sensors, settings, report, method, mast, lag is None and lag_distance is None)
+    correction, latency, fitted = _fit_and_refine(survey, correction, latency, *steps)
+    grids, picks, rows, used, _ = fitted
+    report(1.0, "done")
     anomalies = pd.concat(picks, ignore_index=True) if picks else pd.DataFrame()
     parameters = {"method": correction.method, **sensors, **tuned, **latency}
     parameters.update({f"{k}_position_error": used.position_error(k) for k in ("emi", "mag")})
