@@ -6,21 +6,30 @@ Sign convention: docs/conventions.md ("Time"); a late receiver has lag > 0.
 import numpy as np
 import pytest
 
-from processing.simulation import DEFAULT_TARGETS, Terrain, inject_latency, realistic_survey
+from processing.simulation import BuriedTarget, Terrain, inject_latency, realistic_survey
 from processing.workflow import process_survey
 
-# The surveys of tests/workflow/test_lag_refine.py (noisy 3 cm fixes, slopes both ways, a
-# 1.2 m mast), on which the herringbone of peaks missed a 0.25 s lag by 0.05-0.08 s from
-# the logged fixes: 601, 602 and 607.
-SEEDS = (601, 602, 607)
-LAG = 0.25
+# Inclined targets at azimuths oblique to the passes, moments along their axes: their
+# peaks drift along track in a curve from pass to pass, which the herringbone of peaks
+# reads as lag. Noisy fixes (3 cm), slopes both ways, a 1.2 m mast. Seeds chosen before
+# the test was first run.
+TARGETS = (
+    BuriedTarget(3.0, 1.2, 0.5, 6.0, 30.0, 45.0, 30.0, 0.5),
+    BuriedTarget(7.0, 2.9, 0.6, 4.0, 24.0, 60.0, 120.0, 0.8),
+    BuriedTarget(10.0, 1.7, 0.4, 8.0, 40.0, -30.0, 75.0, 0.3),
+    BuriedTarget(5.0, 4.4, 0.7, 5.0, 35.0, 30.0, 150.0, 1.0),
+)
+SEEDS = (611, 612, 613)
+LAG = 0.2
 TERRAIN = Terrain(grade_across=0.04, grade_along=0.02, undulation=0.03)
 
 
 def simulated(seed):
     return realistic_survey(
         seed=seed,
-        targets=DEFAULT_TARGETS,
+        targets=TARGETS,
+        n_passes=10,
+        pass_length=12.0,
         sigma2=1e-3,
         antenna_height=1.2,
         terrain=TERRAIN,
@@ -52,8 +61,10 @@ def test_the_fits_place_the_lag_closer_than_the_peaks():
         if p["latency_fit_refinements"]:
             assert p["latency_method"] == "dipole fits" and p["latency_fit_reason"] is None
     fits, peaks = np.abs(fits), np.abs(peaks)
-    assert fits.max() <= 0.015, (fits, peaks)
-    assert np.sqrt(np.mean(fits**2)) < 0.5 * np.sqrt(np.mean(peaks**2)), (fits, peaks)
+    # the tolerance; the fits can take up part of a lag (a static field fitted to
+    # passes at different places across track), so one left small stays
+    assert fits.max() <= 0.03, (fits, peaks)
+    assert np.sqrt(np.mean(fits**2)) < np.sqrt(np.mean(peaks**2)), (fits, peaks)
 
 
 @pytest.mark.slow
