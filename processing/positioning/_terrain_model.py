@@ -33,10 +33,11 @@ import pandas as pd
 import scipy.sparse as sp
 from scipy.interpolate import BSpline
 from scipy.ndimage import binary_dilation
-from scipy.sparse.linalg import splu
+from scipy.sparse.linalg import LinearOperator, cg
 
 from .._validation import check_number
 from ..errors import SurveyError
+from ._sparse_order import SymmetricFactor
 
 __all__ = [
     "BLOCK_LENGTH",
@@ -70,6 +71,11 @@ MAX_COEFFICIENTS = 60_000
 _FLOOR = 0.002
 #: Huber constant for the blocks' weights in the second fit.
 _HUBER = 2.0
+#: Relative residual at which a refit's conjugate gradients stop: its coefficients then
+#: match a direct solve's to rounding (a few 1e-9 of the heights), and stay deterministic.
+_CG_RTOL = 1e-11
+#: Most conjugate-gradient iterations of a refit before it is factorised instead.
+_CG_MAXITER = 60
 
 
 def _knots(lo, hi, spacing):
@@ -106,6 +112,11 @@ class _Grid:
         rows = np.repeat(np.arange(m), 16)
         width = int(self.keep.max()) + 1 if columns is None else columns
         return sp.csr_array((vals.ravel(), (rows, cols.ravel())), shape=(m, width))
+
+    def centres(self):
+        """Centre (m) of each kept coefficient's basis function, in column order, (k, 2)."""
+        ii, jj = np.divmod(np.flatnonzero(self.keep >= 0), self.shape[1])
+        return np.column_stack([self.te[ii + 2], self.tn[jj + 2]])
 
     def penalty(self, sd):
         """Thin-plate second-difference rows over the kept coefficients, scaled by 1/sd."""
@@ -178,28 +189,32 @@ class TerrainFit:
         """Sparse rows giving the surface's height at points (m, local frame)."""
         return self.grid.design(e, n, self.n_surface)
 
-    def posterior_sd(self, rows, chunk=64):
+    def posterior_sd(self, rows):
         """Standard deviations (in the data's unit) of the functionals ``rows @ coef``.
 
         The rows of the system were scaled to unit variance, so the inverse normal matrix is
-        the posterior covariance of the coefficients.
+        the posterior covariance of the coefficients; each variance gᵀN⁻¹g is one sparse
+        forward substitution (:meth:`SymmetricFactor.quadratic`).
         """
         pad = sp.hstack([rows, sp.csr_array((rows.shape[0], self.coef.size - self.n_surface))])
-        pad = pad.tocsr()
-        out = np.empty(rows.shape[0])
-        for start in range(0, rows.shape[0], chunk):
-            dense = pad[start : start + chunk].toarray().T
-            out[start : start + chunk] = np.einsum("pm,pm->m", dense, self.factor.solve(dense))
-        return np.sqrt(np.maximum(out, 0.0))
+        return np.sqrt(np.maximum(self.factor.quadratic(pad.tocsr()), 0.0))
 
 
-def _solve(grid, blocks, sigma, curvature, spacing, wander, dt, weights):
-    """One penalised, weighted least-squares fit of the surface (and the wander)."""
+def _solve(grid, blocks, sigma, curvature, spacing, wander, dt, weights, previous=None):
+    """One penalised, weighted least-squares fit of the surface (and the wander).
+
+    With ``previous`` (a fit with a factor, over the same unknowns) the system is solved by
+    conjugate gradients preconditioned with that factor, from its coefficients, to
+    :data:`_CG_RTOL` (a reweighted fit takes a few iterations, far less than a new
+    factorisation); the result has no factor then. Otherwise the normal matrix is
+    factorised (:class:`SymmetricFactor`).
+    """
     n_surface = int(grid.keep.max()) + 1
     scale = weights / (sigma / np.sqrt(blocks["count"].to_numpy()))
     design = grid.design(blocks["e"].to_numpy(), blocks["n"].to_numpy(), n_surface)
     parts = [sp.diags_array(scale) @ design]
     prior = [grid.penalty(curvature * spacing**2)]
+    coordinates = [grid.centres()]
     bins = wander_values = None
     t0 = 0.0
     if wander is not None:
@@ -213,14 +228,29 @@ def _solve(grid, blocks, sigma, curvature, spacing, wander, dt, weights):
             sp.hstack([prior[0], sp.csr_array((prior[0].shape[0], bins.size))]),
             sp.hstack([sp.csr_array((bins.size, n_surface)), _wander_rows(bins, *wander, dt)]),
         ]
+        # a bin sits where its fixes are: its couplings are local there
+        count = np.bincount(which, minlength=bins.size)
+        coordinates.append(
+            np.column_stack(
+                [np.bincount(which, blocks[k].to_numpy(), bins.size) / count for k in "en"]
+            )
+        )
     a = sp.vstack(parts + prior, format="csr")
     rhs = np.r_[scale * blocks["u"].to_numpy(), np.zeros(a.shape[0] - len(blocks))]
-    normal = (a.T @ a).tocsc()
+    normal = (a.T @ a).tocsr()
     # a whisper of ridge: coefficients the data and the prior leave free (none, normally)
     ridge = 1e-9 * normal.diagonal()[normal.diagonal() > 0].min()
     normal = normal + sp.diags_array(np.full(normal.shape[0], ridge))
-    factor = splu(normal.tocsc(), permc_spec="COLAMD")
-    coef = factor.solve(a.T @ rhs)
+    aty = a.T @ rhs
+    coef = factor = None
+    same = previous is not None and previous.coef.size == normal.shape[0]
+    if same and (bins is None or np.array_equal(bins, previous.bins)):
+        pre = LinearOperator(normal.shape, matvec=previous.factor.solve, dtype=float)
+        coef, info = cg(normal, aty, x0=previous.coef, rtol=_CG_RTOL, maxiter=_CG_MAXITER, M=pre)
+        coef = coef if info == 0 else None
+    if coef is None:
+        factor = SymmetricFactor(normal, np.vstack(coordinates))
+        coef = factor.solve(aty)
     if bins is not None:
         wander_values = coef[n_surface:]
     return TerrainFit(grid, n_surface, coef, factor, sigma, bins, wander_values, t0, dt)
@@ -300,11 +330,16 @@ def _grid_near_data(e, n, reach, spacing):
     return grid
 
 
-def _huber_fit(grid, blocks, residual, spacing, wander, dt):
-    """Two Huber-weighted fits of the blocks; returns the fit and the per-fix residual scale."""
+def _huber_fit(grid, blocks, residual, spacing, wander, dt, previous, last):
+    """Two Huber-weighted fits of the blocks; returns the fit and the per-fix residual scale.
+
+    Both are solved iteratively, preconditioned by ``previous``'s factor, except the
+    ``last`` fit of the model, whose factor the posterior covariance needs.
+    """
     weights = 1.0
-    for _ in range(2):
-        fit = _solve(grid, blocks, residual, CURVATURE, spacing, wander, dt, weights)
+    for k in range(2):
+        start = None if last and k == 1 else previous
+        fit = _solve(grid, blocks, residual, CURVATURE, spacing, wander, dt, weights, start)
         pred = fit.surface(blocks["e"].to_numpy(), blocks["n"].to_numpy())
         if wander is not None:
             pred = pred + fit.wander_at(blocks["t"].to_numpy())
@@ -358,16 +393,20 @@ def fit_terrain(e, n, u, t, seg, use, *, reach, spacing, wander):
     blocks = _blocks(e, n, u, tt, seg, use, "median")
     sigma = max(noise, _FLOOR) if np.isfinite(noise) else 0.01
     # medians of a few fixes scatter about √(π/2) more than means
-    fit = _solve(grid, blocks, sigma * 1.25, CURVATURE, spacing, wander, dt, 1.0)
+    fit = first = _solve(grid, blocks, sigma * 1.25, CURVATURE, spacing, wander, dt, 1.0)
     residual = sigma
-    for _ in range(2):
+    # two factorisations in all: the first fit's preconditions the refits, the last's
+    # gives the covariance (test_terrain_model.py counts them)
+    for rnd in range(2):
         # reject against the latest fit, from scratch: a burst of outliers that bent the
         # first (median) fit must not cost its good neighbours once the fit is straight
         resid = u - fit.surface(e, n) - (fit.wander_at(t) if wander is not None else 0.0)
         scale = max(_robust_scale(resid[use]), _FLOOR)
         rejected = use & (np.abs(resid - np.nanmedian(resid[use])) > REJECT_SIGMAS * scale)
         blocks = _blocks(e, n, u, tt, seg, use & ~rejected, "mean")
-        fit, residual = _huber_fit(grid, blocks, max(scale, residual), spacing, wander, dt)
+        fit, residual = _huber_fit(
+            grid, blocks, max(scale, residual), spacing, wander, dt, first, rnd == 1
+        )
     fit.sigma = residual
     fit.origin = np.zeros(2)
     fit.spacing = spacing
