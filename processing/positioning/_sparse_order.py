@@ -55,7 +55,7 @@ def nested_dissection(matrix, coordinates, leaf=_LEAF):
     A 5-point Laplacian on a 40 × 40 grid: the order is a permutation.
 
     >>> import scipy.sparse as sp
-    >>> line = sp.diags_array([-1, 2, -1], offsets=[-1, 0, 1], shape=(40, 40))
+    >>> line = sp.diags_array([-1.0, 2.0, -1.0], offsets=[-1, 0, 1], shape=(40, 40))
     >>> grid = sp.kronsum(line, line).tocsr()
     >>> xy = np.stack(np.divmod(np.arange(1600), 40), axis=1).astype(float)
     >>> order = nested_dissection(grid, xy)

@@ -31,6 +31,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import pandas as pd
 import scipy.sparse as sp
+from numba import njit
 from scipy.interpolate import BSpline
 from scipy.ndimage import binary_dilation
 from scipy.sparse.linalg import LinearOperator, cg
@@ -73,7 +74,7 @@ _FLOOR = 0.002
 _HUBER = 2.0
 #: Relative residual at which a refit's conjugate gradients stop: its coefficients then
 #: match a direct solve's to rounding (a few 1e-9 of the heights), and stay deterministic.
-_CG_RTOL = 1e-11
+_CG_RTOL = 1e-10
 #: Most conjugate-gradient iterations of a refit before it is factorised instead.
 _CG_MAXITER = 60
 
@@ -91,13 +92,14 @@ class _Grid:
     te: np.ndarray
     tn: np.ndarray
     keep: np.ndarray = field(default=None)  # column of each grid coefficient, -1 if dropped
+    factorisations: int = 0  # of normal matrices over this grid (the fits share it)
 
     @property
     def shape(self):
         return self.te.size - 4, self.tn.size - 4
 
-    def design(self, e, n, columns=None):
-        """Sparse rows of the basis at points (m, local frame), 16 entries each."""
+    def basis(self, e, n):
+        """Kept columns and values of the 16 basis functions at points, each (m, 16)."""
         be = BSpline.design_matrix(np.clip(e, self.te[3], self.te[-4]), self.te, 3)
         bn = BSpline.design_matrix(np.clip(n, self.tn[3], self.tn[-4]), self.tn, 3)
         m = e.size
@@ -109,9 +111,15 @@ class _Grid:
             cols = self.keep[cols]
             vals = np.where(cols >= 0, vals, 0.0)
             cols = np.maximum(cols, 0)
-        rows = np.repeat(np.arange(m), 16)
+        return cols, vals
+
+    def design(self, e, n, columns=None):
+        """Sparse rows of the basis at points (m, local frame), 16 entries each."""
+        cols, vals = self.basis(e, n)
         width = int(self.keep.max()) + 1 if columns is None else columns
-        return sp.csr_array((vals.ravel(), (rows, cols.ravel())), shape=(m, width))
+        # built in CSR directly: a COO conversion of a million rows costs more than the fit
+        indptr = np.arange(0, cols.size + 1, 16, dtype=np.int64)
+        return sp.csr_array((vals.ravel(), cols.ravel(), indptr), shape=(e.size, width))
 
     def centres(self):
         """Centre (m) of each kept coefficient's basis function, in column order, (k, 2)."""
@@ -148,6 +156,38 @@ class _Grid:
         return sp.vstack(blocks, format="csr")
 
 
+@njit(cache=True)
+def _cubic_weights(x, knots):
+    """First basis index and the 4 uniform cubic B-spline weights at x (clipped to the span)."""
+    h = knots[1] - knots[0]
+    x = min(max(x, knots[3]), knots[knots.size - 4])
+    i = min(max(int(np.floor((x - knots[0]) / h)), 3), knots.size - 5)
+    t = (x - knots[i]) / h
+    w = np.empty(4)
+    w[0] = (1 - t) ** 3 / 6
+    w[1] = (3 * t**3 - 6 * t**2 + 4) / 6
+    w[2] = (-3 * t**3 + 3 * t**2 + 3 * t + 1) / 6
+    w[3] = t**3 / 6
+    return i - 3, w
+
+
+@njit(cache=True)
+def _evaluate(e, n, te, tn, keep, width, coef):
+    """Σ B_i(e) B_j(n) c_ij at points: the design rows' product without storing them."""
+    out = np.empty(e.size)
+    for m in range(e.size):
+        i0, we = _cubic_weights(e[m], te)
+        j0, wn = _cubic_weights(n[m], tn)
+        total = 0.0
+        for a in range(4):
+            for b in range(4):
+                col = keep[(i0 + a) * width + j0 + b]
+                if col >= 0:
+                    total += we[a] * wn[b] * coef[col]
+        out[m] = total
+    return out
+
+
 def _wander_rows(bins, sigma, tau, dt):
     """Ornstein-Uhlenbeck prior rows over the occupied time bins, scaled to unit variance."""
     k = bins.size
@@ -175,8 +215,16 @@ class TerrainFit:
     origin: np.ndarray = field(default=None)
     spacing: float = 0.0
 
+    @property
+    def factorisations(self):
+        """How many normal matrices the fit that made this one factorised."""
+        return self.grid.factorisations
+
     def surface(self, e, n):
-        return self.grid.design(e, n, self.n_surface) @ self.coef[: self.n_surface]
+        """The surface's height at points (m, local frame), without building their rows."""
+        g = self.grid
+        e, n = (np.ascontiguousarray(v, dtype=float) for v in (e, n))
+        return _evaluate(e, n, g.te, g.tn, g.keep, g.shape[1], self.coef[: self.n_surface])
 
     def wander_at(self, t):
         if self.bins is None or t is None:
@@ -250,6 +298,7 @@ def _solve(grid, blocks, sigma, curvature, spacing, wander, dt, weights, previou
         coef = coef if info == 0 else None
     if coef is None:
         factor = SymmetricFactor(normal, np.vstack(coordinates))
+        grid.factorisations += 1
         coef = factor.solve(aty)
     if bins is not None:
         wander_values = coef[n_surface:]
@@ -339,6 +388,8 @@ def _huber_fit(grid, blocks, residual, spacing, wander, dt, previous, last):
     weights = 1.0
     for k in range(2):
         start = None if last and k == 1 else previous
+        if start is None:
+            previous.factor = None  # its memory goes before the last factorisation
         fit = _solve(grid, blocks, residual, CURVATURE, spacing, wander, dt, weights, start)
         pred = fit.surface(blocks["e"].to_numpy(), blocks["n"].to_numpy())
         if wander is not None:

@@ -296,18 +296,28 @@ def _tilt_at_fixes(
     up = np.full(m, np.nan)
     idx = np.flatnonzero(ok)
     if idx.size:
-        gf_rows, gr_rows = _slope_functionals(
-            fit, e[idx], n[idx], heading[idx], wheelbase, track_width
-        )
-        g_f = gf_rows @ fit.coef[: fit.n_surface]
-        g_r = gr_rows @ fit.coef[: fit.n_surface]
+        # the slopes from the wheels' heights; sparse rows only where the variance is needed
+        h = {
+            k: fit.surface(*v)
+            for k, v in _footprint(e[idx], n[idx], heading[idx], wheelbase, track_width).items()
+        }
+        g_f = (
+            h["front", "right"] + h["front", "left"] - h["rear", "right"] - h["rear", "left"]
+        ) / (2 * wheelbase)
+        g_r = (
+            h["front", "right"] + h["rear", "right"] - h["front", "left"] - h["rear", "left"]
+        ) / (2 * track_width)
         pitch[idx] = np.degrees(np.arctan(g_f))
         roll[idx] = np.degrees(np.arctan2(-g_r, np.hypot(1.0, g_f)))
         up[idx] = fit.surface(e[idx], n[idx])
         sample = np.unique(
             np.linspace(0, idx.size - 1, min(_VARIANCE_SAMPLES, idx.size)).astype(int)
         )
-        sd = fit.posterior_sd(sp.vstack([gf_rows[sample], gr_rows[sample]], format="csr"))
+        at = idx[sample]
+        gf_rows, gr_rows = _slope_functionals(
+            fit, e[at], n[at], heading[at], wheelbase, track_width
+        )
+        sd = fit.posterior_sd(sp.vstack([gf_rows, gr_rows], format="csr"))
         sd_f, sd_r = sd[: sample.size], sd[sample.size :]
         near = np.clip(
             np.round(np.interp(np.arange(idx.size), sample, np.arange(sample.size))),
