@@ -4,12 +4,14 @@ For 100k, 300k and 1M fixes this prints the wall time and peak memory (max RSS) 
 
 * the bare I/O of the same data: ``pandas.read_csv`` of the survey, then a pyogrio
   GeoPackage write of the same points and columns (pyogrio's defaults);
-* ``cartgps correct`` with the default method;
-* ``cartgps process`` with an EMI channel;
+* ``cartgps correct`` with the default method on the survey's GPS heights: no mast height
+  given (the terrain model, its tilt and the mast estimate), and ``--antenna-height 1.2``
+  (the terrain model and its tilt);
+* ``cartgps process`` with an EMI channel (left out with ``--no-process``);
 
 each in its own process (start-up included on both sides), and the ratios to the bare I/O.
 
-Run: ``.venv/bin/python benchmarks/bench_scale.py [--sizes 100000,300000,1000000]``
+Run: ``.venv/bin/python benchmarks/bench_scale.py [--sizes 100000,300000,1000000] [--no-process]``
 """
 
 import argparse
@@ -92,12 +94,14 @@ def timed(args):
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--sizes", default="100000,300000,1000000")
+    parser.add_argument("--no-process", action="store_true", help="time correct only")
     args = parser.parse_args()
     py = sys.executable
     cartgps = [py, "-m", "processing.cli"]
     print(
-        f"{'fixes':>9} {'bare I/O':>9} {'correct':>9} {'ratio':>6} {'process':>9} {'ratio':>6}"
-        f" {'RSS bare':>9} {'RSS correct':>12} {'RSS process':>12}"
+        f"{'fixes':>9} {'bare I/O':>9} {'correct':>9} {'ratio':>6} {'--ant 1.2':>9} {'ratio':>6}"
+        f" {'process':>9} {'ratio':>6} {'RSS bare':>9} {'RSS correct':>12} {'RSS --ant':>10}"
+        f" {'RSS process':>12}"
     )
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
@@ -134,24 +138,42 @@ def main():
                     tmp / f"corr_{size}.gpkg",
                 ]
             )
-            t_proc, rss_proc = timed(
+            t_ant, rss_ant = timed(
                 [
                     *cartgps,
-                    "process",
+                    "correct",
                     src,
                     "--crs",
                     "EPSG:32616",
-                    "--emi-channel",
-                    "EM61",
-                    "--emi-height",
-                    "0.4",
+                    "--antenna-height",
+                    "1.2",
                     "--out",
-                    tmp / f"proc_{size}.gpkg",
+                    tmp / f"corr_ant_{size}.gpkg",
                 ]
             )
+            t_proc, rss_proc = (
+                (np.nan, np.nan)
+                if args.no_process
+                else timed(
+                    [
+                        *cartgps,
+                        "process",
+                        src,
+                        "--crs",
+                        "EPSG:32616",
+                        "--emi-channel",
+                        "EM61",
+                        "--emi-height",
+                        "0.4",
+                        "--out",
+                        tmp / f"proc_{size}.gpkg",
+                    ]
+                )
+            )
             print(
-                f"{n:9,d} {bare:8.2f}s {t_corr:8.2f}s {t_corr / bare:5.2f}x {t_proc:8.2f}s "
-                f"{t_proc / bare:5.2f}x {rss_bare:7.0f}MB {rss_corr:10.0f}MB {rss_proc:10.0f}MB",
+                f"{n:9,d} {bare:8.2f}s {t_corr:8.2f}s {t_corr / bare:5.2f}x {t_ant:8.2f}s "
+                f"{t_ant / bare:5.2f}x {t_proc:8.2f}s {t_proc / bare:5.2f}x {rss_bare:7.0f}MB "
+                f"{rss_corr:10.0f}MB {rss_ant:8.0f}MB {rss_proc:10.0f}MB",
                 flush=True,
             )
 

@@ -125,6 +125,8 @@ class SymmetricFactor:
         Symmetric positive definite.
     coordinates : numpy.ndarray, shape (n, 2)
         A position of each unknown, for :func:`nested_dissection`.
+    order : numpy.ndarray of int, optional
+        An elimination order to use instead (that of a matrix over the same unknowns).
 
     Attributes
     ----------
@@ -134,8 +136,8 @@ class SymmetricFactor:
         Stored entries of the factors L and U (the cost of a solve).
     """
 
-    def __init__(self, matrix, coordinates):
-        self.order = nested_dissection(matrix, coordinates)
+    def __init__(self, matrix, coordinates, order=None):
+        self.order = nested_dissection(matrix, coordinates) if order is None else order
         permuted = sp.csc_matrix(sp.csr_array(matrix)[self.order][:, self.order])
         self.lu = splu(
             permuted,

@@ -248,14 +248,14 @@ class TerrainFit:
         return np.sqrt(np.maximum(self.factor.quadratic(pad.tocsr()), 0.0))
 
 
-def _solve(grid, blocks, sigma, curvature, spacing, wander, dt, weights, previous=None):
+def _solve(grid, blocks, sigma, curvature, spacing, wander, dt, weights, previous=None, order=None):
     """One penalised, weighted least-squares fit of the surface (and the wander).
 
     With ``previous`` (a fit with a factor, over the same unknowns) the system is solved by
     conjugate gradients preconditioned with that factor, from its coefficients, to
     :data:`_CG_RTOL` (a reweighted fit takes a few iterations, far less than a new
     factorisation); the result has no factor then. Otherwise the normal matrix is
-    factorised (:class:`SymmetricFactor`).
+    factorised (:class:`SymmetricFactor`, in ``order`` when given and of the right size).
     """
     n_surface = int(grid.keep.max()) + 1
     scale = weights / (sigma / np.sqrt(blocks["count"].to_numpy()))
@@ -297,7 +297,8 @@ def _solve(grid, blocks, sigma, curvature, spacing, wander, dt, weights, previou
         coef, info = cg(normal, aty, x0=previous.coef, rtol=_CG_RTOL, maxiter=_CG_MAXITER, M=pre)
         coef = coef if info == 0 else None
     if coef is None:
-        factor = SymmetricFactor(normal, np.vstack(coordinates))
+        order = order if order is not None and order.size == normal.shape[0] else None
+        factor = SymmetricFactor(normal, np.vstack(coordinates), order)
         grid.factorisations += 1
         coef = factor.solve(aty)
     if bins is not None:
@@ -388,9 +389,11 @@ def _huber_fit(grid, blocks, residual, spacing, wander, dt, previous, last):
     weights = 1.0
     for k in range(2):
         start = None if last and k == 1 else previous
+        order = None
         if start is None:
-            previous.factor = None  # its memory goes before the last factorisation
-        fit = _solve(grid, blocks, residual, CURVATURE, spacing, wander, dt, weights, start)
+            # the same unknowns: the first fit's order serves; its memory goes first
+            order, previous.factor = previous.factor.order, None
+        fit = _solve(grid, blocks, residual, CURVATURE, spacing, wander, dt, weights, start, order)
         pred = fit.surface(blocks["e"].to_numpy(), blocks["n"].to_numpy())
         if wander is not None:
             pred = pred + fit.wander_at(blocks["t"].to_numpy())
