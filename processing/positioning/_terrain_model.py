@@ -31,12 +31,14 @@ from dataclasses import dataclass, field
 import numpy as np
 import pandas as pd
 import scipy.sparse as sp
+from numba import njit
 from scipy.interpolate import BSpline
 from scipy.ndimage import binary_dilation
-from scipy.sparse.linalg import splu
+from scipy.sparse.linalg import LinearOperator, cg
 
 from .._validation import check_number
 from ..errors import SurveyError
+from ._sparse_order import SymmetricFactor
 
 __all__ = [
     "BLOCK_LENGTH",
@@ -70,6 +72,11 @@ MAX_COEFFICIENTS = 60_000
 _FLOOR = 0.002
 #: Huber constant for the blocks' weights in the second fit.
 _HUBER = 2.0
+#: Relative residual at which a refit's conjugate gradients stop: its coefficients then
+#: match a direct solve's to rounding (a few 1e-9 of the heights), and stay deterministic.
+_CG_RTOL = 1e-10
+#: Most conjugate-gradient iterations of a refit before it is factorised instead.
+_CG_MAXITER = 60
 
 
 def _knots(lo, hi, spacing):
@@ -85,13 +92,14 @@ class _Grid:
     te: np.ndarray
     tn: np.ndarray
     keep: np.ndarray = field(default=None)  # column of each grid coefficient, -1 if dropped
+    factorisations: int = 0  # of normal matrices over this grid (the fits share it)
 
     @property
     def shape(self):
         return self.te.size - 4, self.tn.size - 4
 
-    def design(self, e, n, columns=None):
-        """Sparse rows of the basis at points (m, local frame), 16 entries each."""
+    def basis(self, e, n):
+        """Kept columns and values of the 16 basis functions at points, each (m, 16)."""
         be = BSpline.design_matrix(np.clip(e, self.te[3], self.te[-4]), self.te, 3)
         bn = BSpline.design_matrix(np.clip(n, self.tn[3], self.tn[-4]), self.tn, 3)
         m = e.size
@@ -103,9 +111,20 @@ class _Grid:
             cols = self.keep[cols]
             vals = np.where(cols >= 0, vals, 0.0)
             cols = np.maximum(cols, 0)
-        rows = np.repeat(np.arange(m), 16)
+        return cols, vals
+
+    def design(self, e, n, columns=None):
+        """Sparse rows of the basis at points (m, local frame), 16 entries each."""
+        cols, vals = self.basis(e, n)
         width = int(self.keep.max()) + 1 if columns is None else columns
-        return sp.csr_array((vals.ravel(), (rows, cols.ravel())), shape=(m, width))
+        # built in CSR directly: a COO conversion of a million rows costs more than the fit
+        indptr = np.arange(0, cols.size + 1, 16, dtype=np.int64)
+        return sp.csr_array((vals.ravel(), cols.ravel(), indptr), shape=(e.size, width))
+
+    def centres(self):
+        """Centre (m) of each kept coefficient's basis function, in column order, (k, 2)."""
+        ii, jj = np.divmod(np.flatnonzero(self.keep >= 0), self.shape[1])
+        return np.column_stack([self.te[ii + 2], self.tn[jj + 2]])
 
     def penalty(self, sd):
         """Thin-plate second-difference rows over the kept coefficients, scaled by 1/sd."""
@@ -137,6 +156,38 @@ class _Grid:
         return sp.vstack(blocks, format="csr")
 
 
+@njit(cache=True)
+def _cubic_weights(x, knots):
+    """First basis index and the 4 uniform cubic B-spline weights at x (clipped to the span)."""
+    h = knots[1] - knots[0]
+    x = min(max(x, knots[3]), knots[knots.size - 4])
+    i = min(max(int(np.floor((x - knots[0]) / h)), 3), knots.size - 5)
+    t = (x - knots[i]) / h
+    w = np.empty(4)
+    w[0] = (1 - t) ** 3 / 6
+    w[1] = (3 * t**3 - 6 * t**2 + 4) / 6
+    w[2] = (-3 * t**3 + 3 * t**2 + 3 * t + 1) / 6
+    w[3] = t**3 / 6
+    return i - 3, w
+
+
+@njit(cache=True)
+def _evaluate(e, n, te, tn, keep, width, coef):
+    """Σ B_i(e) B_j(n) c_ij at points: the design rows' product without storing them."""
+    out = np.empty(e.size)
+    for m in range(e.size):
+        i0, we = _cubic_weights(e[m], te)
+        j0, wn = _cubic_weights(n[m], tn)
+        total = 0.0
+        for a in range(4):
+            for b in range(4):
+                col = keep[(i0 + a) * width + j0 + b]
+                if col >= 0:
+                    total += we[a] * wn[b] * coef[col]
+        out[m] = total
+    return out
+
+
 def _wander_rows(bins, sigma, tau, dt):
     """Ornstein-Uhlenbeck prior rows over the occupied time bins, scaled to unit variance."""
     k = bins.size
@@ -164,8 +215,16 @@ class TerrainFit:
     origin: np.ndarray = field(default=None)
     spacing: float = 0.0
 
+    @property
+    def factorisations(self):
+        """How many normal matrices the fit that made this one factorised."""
+        return self.grid.factorisations
+
     def surface(self, e, n):
-        return self.grid.design(e, n, self.n_surface) @ self.coef[: self.n_surface]
+        """The surface's height at points (m, local frame), without building their rows."""
+        g = self.grid
+        e, n = (np.ascontiguousarray(v, dtype=float) for v in (e, n))
+        return _evaluate(e, n, g.te, g.tn, g.keep, g.shape[1], self.coef[: self.n_surface])
 
     def wander_at(self, t):
         if self.bins is None or t is None:
@@ -178,28 +237,32 @@ class TerrainFit:
         """Sparse rows giving the surface's height at points (m, local frame)."""
         return self.grid.design(e, n, self.n_surface)
 
-    def posterior_sd(self, rows, chunk=64):
+    def posterior_sd(self, rows):
         """Standard deviations (in the data's unit) of the functionals ``rows @ coef``.
 
         The rows of the system were scaled to unit variance, so the inverse normal matrix is
-        the posterior covariance of the coefficients.
+        the posterior covariance of the coefficients; each variance gᵀN⁻¹g is one sparse
+        forward substitution (:meth:`SymmetricFactor.quadratic`).
         """
         pad = sp.hstack([rows, sp.csr_array((rows.shape[0], self.coef.size - self.n_surface))])
-        pad = pad.tocsr()
-        out = np.empty(rows.shape[0])
-        for start in range(0, rows.shape[0], chunk):
-            dense = pad[start : start + chunk].toarray().T
-            out[start : start + chunk] = np.einsum("pm,pm->m", dense, self.factor.solve(dense))
-        return np.sqrt(np.maximum(out, 0.0))
+        return np.sqrt(np.maximum(self.factor.quadratic(pad.tocsr()), 0.0))
 
 
-def _solve(grid, blocks, sigma, curvature, spacing, wander, dt, weights):
-    """One penalised, weighted least-squares fit of the surface (and the wander)."""
+def _solve(grid, blocks, sigma, curvature, spacing, wander, dt, weights, previous=None, order=None):
+    """One penalised, weighted least-squares fit of the surface (and the wander).
+
+    With ``previous`` (a fit with a factor, over the same unknowns) the system is solved by
+    conjugate gradients preconditioned with that factor, from its coefficients, to
+    :data:`_CG_RTOL` (a reweighted fit takes a few iterations, far less than a new
+    factorisation); the result has no factor then. Otherwise the normal matrix is
+    factorised (:class:`SymmetricFactor`, in ``order`` when given and of the right size).
+    """
     n_surface = int(grid.keep.max()) + 1
     scale = weights / (sigma / np.sqrt(blocks["count"].to_numpy()))
     design = grid.design(blocks["e"].to_numpy(), blocks["n"].to_numpy(), n_surface)
     parts = [sp.diags_array(scale) @ design]
     prior = [grid.penalty(curvature * spacing**2)]
+    coordinates = [grid.centres()]
     bins = wander_values = None
     t0 = 0.0
     if wander is not None:
@@ -213,14 +276,31 @@ def _solve(grid, blocks, sigma, curvature, spacing, wander, dt, weights):
             sp.hstack([prior[0], sp.csr_array((prior[0].shape[0], bins.size))]),
             sp.hstack([sp.csr_array((bins.size, n_surface)), _wander_rows(bins, *wander, dt)]),
         ]
+        # a bin sits where its fixes are: its couplings are local there
+        count = np.bincount(which, minlength=bins.size)
+        coordinates.append(
+            np.column_stack(
+                [np.bincount(which, blocks[k].to_numpy(), bins.size) / count for k in "en"]
+            )
+        )
     a = sp.vstack(parts + prior, format="csr")
     rhs = np.r_[scale * blocks["u"].to_numpy(), np.zeros(a.shape[0] - len(blocks))]
-    normal = (a.T @ a).tocsc()
+    normal = (a.T @ a).tocsr()
     # a whisper of ridge: coefficients the data and the prior leave free (none, normally)
     ridge = 1e-9 * normal.diagonal()[normal.diagonal() > 0].min()
     normal = normal + sp.diags_array(np.full(normal.shape[0], ridge))
-    factor = splu(normal.tocsc(), permc_spec="COLAMD")
-    coef = factor.solve(a.T @ rhs)
+    aty = a.T @ rhs
+    coef = factor = None
+    same = previous is not None and previous.coef.size == normal.shape[0]
+    if same and (bins is None or np.array_equal(bins, previous.bins)):
+        pre = LinearOperator(normal.shape, matvec=previous.factor.solve, dtype=float)
+        coef, info = cg(normal, aty, x0=previous.coef, rtol=_CG_RTOL, maxiter=_CG_MAXITER, M=pre)
+        coef = coef if info == 0 else None
+    if coef is None:
+        order = order if order is not None and order.size == normal.shape[0] else None
+        factor = SymmetricFactor(normal, np.vstack(coordinates), order)
+        grid.factorisations += 1
+        coef = factor.solve(aty)
     if bins is not None:
         wander_values = coef[n_surface:]
     return TerrainFit(grid, n_surface, coef, factor, sigma, bins, wander_values, t0, dt)
@@ -300,11 +380,20 @@ def _grid_near_data(e, n, reach, spacing):
     return grid
 
 
-def _huber_fit(grid, blocks, residual, spacing, wander, dt):
-    """Two Huber-weighted fits of the blocks; returns the fit and the per-fix residual scale."""
+def _huber_fit(grid, blocks, residual, spacing, wander, dt, previous, last):
+    """Two Huber-weighted fits of the blocks; returns the fit and the per-fix residual scale.
+
+    Both are solved iteratively, preconditioned by ``previous``'s factor, except the
+    ``last`` fit of the model, whose factor the posterior covariance needs.
+    """
     weights = 1.0
-    for _ in range(2):
-        fit = _solve(grid, blocks, residual, CURVATURE, spacing, wander, dt, weights)
+    for k in range(2):
+        start = None if last and k == 1 else previous
+        order = None
+        if start is None:
+            # the same unknowns: the first fit's order serves; its memory goes first
+            order, previous.factor = previous.factor.order, None
+        fit = _solve(grid, blocks, residual, CURVATURE, spacing, wander, dt, weights, start, order)
         pred = fit.surface(blocks["e"].to_numpy(), blocks["n"].to_numpy())
         if wander is not None:
             pred = pred + fit.wander_at(blocks["t"].to_numpy())
@@ -358,16 +447,20 @@ def fit_terrain(e, n, u, t, seg, use, *, reach, spacing, wander):
     blocks = _blocks(e, n, u, tt, seg, use, "median")
     sigma = max(noise, _FLOOR) if np.isfinite(noise) else 0.01
     # medians of a few fixes scatter about √(π/2) more than means
-    fit = _solve(grid, blocks, sigma * 1.25, CURVATURE, spacing, wander, dt, 1.0)
+    fit = first = _solve(grid, blocks, sigma * 1.25, CURVATURE, spacing, wander, dt, 1.0)
     residual = sigma
-    for _ in range(2):
+    # two factorisations in all: the first fit's preconditions the refits, the last's
+    # gives the covariance (test_terrain_model.py counts them)
+    for rnd in range(2):
         # reject against the latest fit, from scratch: a burst of outliers that bent the
         # first (median) fit must not cost its good neighbours once the fit is straight
         resid = u - fit.surface(e, n) - (fit.wander_at(t) if wander is not None else 0.0)
         scale = max(_robust_scale(resid[use]), _FLOOR)
         rejected = use & (np.abs(resid - np.nanmedian(resid[use])) > REJECT_SIGMAS * scale)
         blocks = _blocks(e, n, u, tt, seg, use & ~rejected, "mean")
-        fit, residual = _huber_fit(grid, blocks, max(scale, residual), spacing, wander, dt)
+        fit, residual = _huber_fit(
+            grid, blocks, max(scale, residual), spacing, wander, dt, first, rnd == 1
+        )
     fit.sigma = residual
     fit.origin = np.zeros(2)
     fit.spacing = spacing
