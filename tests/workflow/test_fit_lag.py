@@ -59,7 +59,9 @@ def test_the_fits_place_the_lag_closer_than_the_peaks():
         fits.append(p["latency_s"] - LAG)
         peaks.append(p["latency_herringbone_s"] - LAG)
         if p["latency_fit_refinements"]:
-            assert p["latency_method"] == "dipole fits" and p["latency_fit_reason"] is None
+            # re-timed by the fits' lag: the last fits saw no lag left worth a re-fit
+            assert p["latency_method"] == "dipole fits"
+            assert "stopped" not in (p["latency_fit_reason"] or "")
     fits, peaks = np.abs(fits), np.abs(peaks)
     # the issue's tolerance; the fits can take up part of a lag (a static field fitted to
     # passes at different places across track), so one left small stays
