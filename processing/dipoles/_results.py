@@ -10,7 +10,15 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ._forward import PARAMETER_NAMES, canonical_axis, emi_response, mag_anomaly, public_angles
+from ._forward import (
+    PARAMETER_NAMES,
+    canonical_axis,
+    emi_jacobian,
+    emi_response,
+    mag_anomaly,
+    mag_jacobian,
+    public_angles,
+)
 
 __all__ = ["DipoleFit", "MultiDipoleFit"]
 
@@ -95,6 +103,42 @@ class DipoleFit:
         >>> bool(np.allclose(fit.predict(e, n, 0.4), data, atol=1e-6))
         True
         """
+        forward = emi_response if self.kind == "emi" else mag_anomaly
+        return forward(easting, northing, upward, **self._model_arguments())
+
+    def jacobian(self, easting, northing, upward):
+        """Model values and their Jacobian with respect to the fitted dipole's parameters.
+
+        Parameters
+        ----------
+        easting, northing, upward : array_like
+            Sensor coordinates (m).
+
+        Returns
+        -------
+        values : ndarray
+            As :meth:`predict`.
+        jacobian : ndarray
+            ``values.shape + (k,)``, columns in the order of :data:`EMI_PARAMETERS` or
+            :data:`MAG_PARAMETERS` (:func:`processing.dipoles.emi_jacobian`,
+            :func:`processing.dipoles.mag_jacobian`; angles per degree).
+
+        Examples
+        --------
+        >>> from processing.dipoles import emi_response, fit_emi
+        >>> e, n = np.meshgrid(np.arange(-1, 1.01, 0.1), np.arange(-1, 1.01, 0.1))
+        >>> data = emi_response(e, n, 0.4, target_easting=0.1, target_northing=0.0,
+        ...     depth=0.5, m1=10.0, m2=30.0, axis_inclination=0.0, axis_azimuth=45.0)
+        >>> fit = fit_emi(e, n, 0.4, data, n_starts=2)
+        >>> values, jac = fit.jacobian(e.ravel(), n.ravel(), 0.4)
+        >>> jac.shape
+        (441, 7)
+        """
+        derivative = emi_jacobian if self.kind == "emi" else mag_jacobian
+        return derivative(easting, northing, upward, **self._model_arguments())
+
+    def _model_arguments(self):
+        """The forward model's keyword arguments for this fit."""
         p = self.parameters
         common = dict(
             target_easting=p["target_easting"],
@@ -102,21 +146,10 @@ class DipoleFit:
             depth=p["depth"],
         )
         if self.kind == "emi":
-            return emi_response(
-                easting,
-                northing,
-                upward,
-                **common,
-                m1=p["m1"],
-                m2=p["m2"],
-                axis_inclination=p["axis_inclination"],
-                axis_azimuth=p["axis_azimuth"],
-            )
-        return mag_anomaly(
-            easting,
-            northing,
-            upward,
-            **common,
+            names = ("m1", "m2", "axis_inclination", "axis_azimuth")
+            return {**common, **{k: p[k] for k in names}}
+        return dict(
+            common,
             moment=(p["moment_e"], p["moment_n"], p["moment_u"]),
             field_inclination=self.field_inclination,
             field_declination=self.field_declination,

@@ -23,7 +23,6 @@ from scipy import stats
 from scipy.sparse import csgraph, csr_matrix
 from scipy.spatial import cKDTree
 
-from ..dipoles import emi_jacobian, mag_jacobian
 from ._lag_result import LAG_CONFIDENCE, LagEstimate
 from ._latency import GAP_FACTOR, track_breaks
 
@@ -104,25 +103,6 @@ def _velocity(key, east, north, segment, gap_factor):
     return velocity, passes
 
 
-def _jacobian(fit, east, north, height):
-    """A fit's model and its Jacobian (n × parameters) at the readings."""
-    p = fit.parameters
-    common = dict(target_easting=p["target_easting"], target_northing=p["target_northing"])
-    common["depth"] = p["depth"]
-    if fit.kind == "emi":
-        names = ("m1", "m2", "axis_inclination", "axis_azimuth")
-        return emi_jacobian(east, north, height, **common, **{k: p[k] for k in names})
-    return mag_jacobian(
-        east,
-        north,
-        height,
-        **common,
-        moment=(p["moment_e"], p["moment_n"], p["moment_u"]),
-        field_inclination=fit.field_inclination,
-        field_declination=fit.field_declination,
-    )
-
-
 def _groups(positions, reach):
     """Fits whose windows overlap, as index arrays (connected components within ``reach``)."""
     if len(positions) == 0:
@@ -160,7 +140,7 @@ def _group_terms(channel, members, rows, velocity, passes):
     model = np.zeros(rows.size)
     columns, gradient = [np.ones((rows.size, 1))], np.zeros((rows.size, 2))
     for fit in members:
-        value, jac = _jacobian(fit, e, n, channel.height)
+        value, jac = fit.jacobian(e, n, channel.height)
         model += value
         columns.append(jac)
         # the model at the sensor moves opposite to a move of the target
