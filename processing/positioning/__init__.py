@@ -78,6 +78,7 @@ from ._terrain_tilt import (
     TiltChoice,
     lever_arm_error,
     terrain_tilt,
+    tilt_error_scale,
     tilt_for_correction,
 )
 from ._track_frames import (
@@ -145,6 +146,7 @@ __all__ = [
     "TiltChoice",
     "lever_arm_error",
     "terrain_tilt",
+    "tilt_error_scale",
     "tilt_for_correction",
     "FIX_TYPES",
     "FIX_TYPE_SIGMA",

@@ -34,6 +34,7 @@ __all__ = [
     "TiltChoice",
     "lever_arm_error",
     "terrain_tilt",
+    "tilt_error_scale",
     "tilt_for_correction",
 ]
 
@@ -381,6 +382,79 @@ def _track_pitch_sd(easting, northing, noise, baseline):
     return np.degrees(sd)
 
 
+def tilt_error_scale(terrain_pitch, terrain_sd, track_pitch, track_sd):
+    """The factor by which the terrain model's stated tilt uncertainties are too small.
+
+    The terrain model's pitch and the along-track pitch of the elevation profile estimate
+    the same pitch. The profile measures the slope along the track directly, from the
+    heights over the wheelbase, with the error its white height noise gives; the spline
+    and its smoothness prior cannot follow terrain detail finer than the knots, and its
+    posterior does not see what it misses. If both stated uncertainties were honest, the
+    mean square of their difference would be at most the sum of their variances (less,
+    by twice their covariance, through the heights they share: that covariance is
+    positive, so the sum is an upper bound and the excess over it a lower bound). The
+    excess is what the terrain model misses; relative to its mean stated variance::
+
+        k² = 1 + max(0, M[(p_terrain − p_track)²] − M[σ_terrain² + σ_track²]) / M[σ_terrain²]
+
+    with M a mean over the fixes that have both, the differences clipped at five robust
+    standard deviations (an outlier the rejection missed must not set the scale). The
+    model misses detail across the track as along it, so ``k`` scales the roll's stated
+    uncertainty as well as the pitch's.
+
+    Parameters
+    ----------
+    terrain_pitch, terrain_sd : numpy.ndarray
+        The terrain model's pitch and its stated standard deviation (degrees) per fix.
+    track_pitch, track_sd : numpy.ndarray
+        The elevation profile's pitch and its standard deviation (degrees) per fix.
+
+    Returns
+    -------
+    scale : float
+        ``k``, never below 1 (1 when fewer than :data:`_MIN_FIXES` fixes have both).
+    record : dict
+        ``tilt_error_scale``, ``tilt_error_scale_source`` (``"pitch cross-check"`` or
+        ``"none"``), ``tilt_error_scale_fixes``, and the RMS difference and its stated RMS
+        (``tilt_pitch_difference_rms_deg``, ``tilt_pitch_difference_stated_deg``).
+
+    Examples
+    --------
+    Pitches differing by 1° RMS where 0.5° RMS is stated, 0.3° of it the terrain's:
+
+    >>> rng = np.random.default_rng(0)
+    >>> track = rng.normal(0, 3, 5000)
+    >>> terrain = track + rng.normal(0, 1.0, 5000)
+    >>> k, record = tilt_error_scale(terrain, np.full(5000, 0.3), track, np.full(5000, 0.4))
+    >>> round(k, 1), record["tilt_error_scale_source"]  # √(1 + (1 − 0.25) / 0.09) = 3.06
+    (3.1, 'pitch cross-check')
+    """
+    d = np.asarray(terrain_pitch, float) - np.asarray(track_pitch, float)
+    stated = np.asarray(terrain_sd, float) ** 2 + np.asarray(track_sd, float) ** 2
+    ok = np.isfinite(d) & np.isfinite(stated)
+    none = {
+        "tilt_error_scale": 1.0,
+        "tilt_error_scale_source": "none",
+        "tilt_error_scale_fixes": int(ok.sum()),
+        "tilt_pitch_difference_rms_deg": None,
+        "tilt_pitch_difference_stated_deg": None,
+    }
+    if ok.sum() < _MIN_FIXES:
+        return 1.0, none
+    d, stated, own = d[ok], stated[ok], np.asarray(terrain_sd, float)[ok] ** 2
+    spread = 1.4826 * np.median(np.abs(d - np.median(d)))
+    d = np.clip(d, -5 * spread, 5 * spread) if spread > 0 else d
+    excess = max(float(np.mean(d**2) - np.mean(stated)), 0.0)
+    scale = float(np.sqrt(1 + excess / np.mean(own))) if np.mean(own) > 0 else 1.0
+    return scale, {
+        **none,
+        "tilt_error_scale": round(scale, 4),
+        "tilt_error_scale_source": "pitch cross-check",
+        "tilt_pitch_difference_rms_deg": round(float(np.sqrt(np.mean(d**2))), 4),
+        "tilt_pitch_difference_stated_deg": round(float(np.sqrt(np.mean(stated))), 4),
+    }
+
+
 def _worth_it(angle, sd):
     """Whether correcting by ``angle`` (of uncertainty ``sd``) removes more than it adds.
 
@@ -394,6 +468,18 @@ def _worth_it(angle, sd):
     noise = float(np.mean(sd[ok] ** 2))
     signal = max(mean_square - noise, 0.0)
     return signal > noise, float(np.sqrt(signal)), float(np.sqrt(noise))
+
+
+def _error_left(applied, seen, sd, scale):
+    """RMS tilt error (degrees) an axis leaves, with its uncertainty calibrated by ``scale``.
+
+    Applied: the estimate's error, ``scale``·``sd``. Not applied: the tilt itself, the
+    part the estimate sees (``seen``) and the detail it misses, (``scale``² − 1)·``sd``²
+    (the excess :func:`tilt_error_scale` finds is tilt the estimate does not contain).
+    """
+    if applied:
+        return scale * sd
+    return float(np.sqrt(seen**2 + (scale**2 - 1) * sd**2)) if scale > 1 else seen
 
 
 def _finite(value):
@@ -527,10 +613,18 @@ def tilt_for_correction(
         share = w_terrain / total
         params["pitch_weight_terrain"] = round(float(np.nanmedian(share)), 4)
         params["pitch_weight_track"] = round(1 - float(np.nanmedian(share)), 4)
+        scale, record = tilt_error_scale(
+            terrain.pitch_deg, terrain.pitch_sigma_deg, track, track_sd
+        )
+        params.update(record)
     else:
         pitch, pitch_sd = track, track_sd
         roll = roll_sd = np.full(u.size, np.nan)
         params.update(pitch_weight_terrain=0.0, pitch_weight_track=1.0)
+        scale, record = tilt_error_scale(pitch, pitch_sd, np.nan, np.nan)
+        params.update(record, tilt_error_scale_reason="no terrain model to cross-check")
+    # the gate compares the stated uncertainties: the detail the model misses is left
+    # whether an axis is applied or not, so the calibration does not change the decision
     use_roll, roll_rms, roll_err = _worth_it(roll, roll_sd)
     use_pitch, pitch_rms, pitch_err = _worth_it(pitch, pitch_sd)
     params.update(
@@ -539,10 +633,10 @@ def tilt_for_correction(
         tilt_pitch_rms_deg=round(pitch_rms, 4),
         tilt_pitch_sigma_deg=round(pitch_err, 4) if np.isfinite(pitch_err) else None,
     )
-    # what each axis leaves: its uncertainty when applied, the tilt it sees when not
+    # what each axis leaves, calibrated: its uncertainty when applied, the tilt when not
     params.update(
-        tilt_roll_error_deg=_finite(roll_err if use_roll else roll_rms),
-        tilt_pitch_error_deg=_finite(pitch_err if use_pitch else pitch_rms),
+        tilt_roll_error_deg=_finite(_error_left(use_roll, roll_rms, roll_err, scale)),
+        tilt_pitch_error_deg=_finite(_error_left(use_pitch, pitch_rms, pitch_err, scale)),
     )
     left_out = []
     if not use_roll:

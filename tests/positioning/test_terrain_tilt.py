@@ -381,3 +381,61 @@ def test_lever_arm_error_is_the_mast_times_the_sine():
     shift = 1.5 * np.sin(np.radians(2.0))
     assert lever_arm_error(p, 1.5)["position_error_m"] == pytest.approx(shift / np.sqrt(2), 1e-3)
     assert lever_arm_error({"tilt_roll_error_deg": None}, 1.5)["position_error_m"] is None
+
+
+# ------------------------------------------------------- calibrating the stated uncertainty
+
+
+def test_tilt_error_scale_finds_a_known_excess_and_never_shrinks():
+    """Closed form: terrain pitch = truth + N(0, s_excess) + N(0, 0.3°) where 0.3° is stated,
+    the profile's pitch = truth + N(0, 0.4°) as stated: k² = 1 + s_excess² / 0.3²."""
+    from processing.positioning import tilt_error_scale
+
+    rng = np.random.default_rng(4)
+    truth = rng.normal(0, 3, 20000)
+    track = truth + rng.normal(0, 0.4, truth.size)
+    for excess in (0.0, 0.3, 0.9):
+        terrain = truth + rng.normal(0, 0.3, truth.size) + rng.normal(0, excess, truth.size)
+        k, record = tilt_error_scale(
+            terrain, np.full(truth.size, 0.3), track, np.full(truth.size, 0.4)
+        )
+        assert k == pytest.approx(np.sqrt(1 + excess**2 / 0.09), rel=0.05, abs=0.05), excess
+        assert k >= 1 and record["tilt_error_scale"] == round(k, 4)
+        assert record["tilt_error_scale_source"] == "pitch cross-check"
+    # over-stated uncertainties are not shrunk; too few fixes: no scale, and said
+    k, _ = tilt_error_scale(truth, np.full(truth.size, 1.0), track, np.full(truth.size, 1.0))
+    assert k == 1.0
+    k, record = tilt_error_scale(truth[:10], np.ones(10), track[:10], np.ones(10))
+    assert k == 1.0 and record["tilt_error_scale_source"] == "none"
+
+
+def test_a_noisy_plane_needs_no_calibration():
+    """On a plane the spline misses nothing: the cross-check finds no excess (k = 1), and
+    the position error is the stated uncertainty's."""
+    e, n, u, _, t, _, _ = noisy_plane(7, 0.02)
+    p = tilt_for_correction(e, n, u, time=t, wander=None).parameters
+    assert p["tilt_error_scale"] < 1.1
+    assert p["tilt_error_scale_source"] == "pitch cross-check"
+
+
+@pytest.mark.parametrize("seed", [5, 9])
+def test_the_position_error_is_honest_on_rough_ground_with_exact_heights(seed):
+    """Rough ground (bumps and a 2.5 m undulation the spline's knots cannot follow), exact
+    heights: the terrain model's posterior sees no noise and states about half the error
+    the correction really leaves (the simulator's truth; 0.5x before the calibration). The
+    pitch cross-check finds the excess, and the stated error is within 0.7-1.5x of the true."""
+    sim = realistic_survey(
+        sigma2=1e-5,
+        elevation_sigma2=0.0,
+        seed=seed,
+        azimuth=35.0,
+        antenna_height=1.2,
+        terrain=ROUGH,
+    )
+    c = correct(sim.to_survey(), antenna_height=1.2)
+    p = c.parameters
+    assert p["tilt_error_scale_source"] == "pitch cross-check"
+    assert p["tilt_error_scale"] > 1.5
+    assert p["tilt_pitch_difference_rms_deg"] > p["tilt_pitch_difference_stated_deg"]
+    truth = _per_axis_error(c, sim.truth)
+    assert 0.7 * truth < p["position_error_m"] < 1.5 * truth, (p["position_error_m"], truth)
