@@ -352,7 +352,8 @@ class TiltChoice:
         Provenance: ``tilt_source`` (``"terrain model"``, ``"elevation profile"`` or
         ``"none"``), ``tilt_reason`` (what was left out and why, else None), ``tilt`` (a
         sentence), the footprint, the terrain model's noise, residual and rejected fixes,
-        the pitch weights and the RMS of each angle and of its uncertainty.
+        the pitch weights, the RMS of each angle and of its stated uncertainty, the
+        calibration of :func:`tilt_error_scale` and the error each axis leaves.
     terrain : TerrainTilt or None
         The terrain estimate, None when no terrain model could be fitted.
     """
@@ -491,7 +492,8 @@ def lever_arm_error(parameters, height):
 
     A tilt error δ moves the ground point by ``height``·sin δ: across track for roll,
     along it for pitch. Each axis leaves ``tilt_*_error_deg`` of :func:`tilt_for_correction`
-    (its uncertainty when applied, the tilt itself when not); the per-axis error is the
+    (its uncertainty when applied, the tilt itself when not, both calibrated by
+    :func:`tilt_error_scale`); the per-axis error is the
     root mean square of the two displacements over the two axes. It leaves out the GPS
     noise the smoother leaves, which is smaller wherever the tilt matters.
 
@@ -542,7 +544,11 @@ def tilt_for_correction(
     with the terrain model's rejected fixes interpolated over). Each axis is applied only
     where it would remove more error than it adds: when the mean square of the estimate
     exceeds twice the mean square of its uncertainty (see :func:`_worth_it`); else it is
-    left at 0 and ``tilt_reason`` says so.
+    left at 0 and ``tilt_reason`` says so. The error each axis leaves
+    (``tilt_roll_error_deg``, ``tilt_pitch_error_deg``, for :func:`lever_arm_error`) is
+    calibrated on the survey by :func:`tilt_error_scale` (``tilt_error_scale`` and how
+    it was found are recorded); the decision compares the stated uncertainties, since the
+    detail the calibration adds is left whether an axis is applied or not.
 
     Parameters
     ----------
