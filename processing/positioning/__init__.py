@@ -78,9 +78,9 @@ from ._terrain_tilt import (
     TiltChoice,
     lever_arm_error,
     terrain_tilt,
-    tilt_error_scale,
     tilt_for_correction,
 )
+from ._tilt_calibration import tilt_error_scale
 from ._track_frames import (
     attitude_from_track,
     minimal_twist_frames,

@@ -26,6 +26,7 @@ import scipy.sparse as sp
 from .._validation import check_float_array, check_number
 from ..errors import SurveyError, TooFewFixesError
 from ._terrain_model import BLOCK_LENGTH, CURVATURE, WANDER, check_wander, fit_terrain, white_noise
+from ._tilt_calibration import error_left, profile_covariance, tilt_error_scale
 
 __all__ = [
     "TRACK_WIDTH",
@@ -34,7 +35,6 @@ __all__ = [
     "TiltChoice",
     "lever_arm_error",
     "terrain_tilt",
-    "tilt_error_scale",
     "tilt_for_correction",
 ]
 
@@ -83,6 +83,10 @@ class TerrainTilt:
         Knot spacing of the spline (m).
     wheelbase_m, track_width_m : float
         The cart's footprint (m).
+    pitch_profile_cov : numpy.ndarray or None
+        Covariance (degrees² per m² of white height-noise variance) of the pitch's error
+        with that of the elevation profile over the wheelbase, through the heights they
+        share (:func:`processing.positioning._tilt_calibration.profile_covariance`).
     """
 
     roll_deg: np.ndarray
@@ -98,6 +102,7 @@ class TerrainTilt:
     spacing_m: float
     wheelbase_m: float
     track_width_m: float
+    pitch_profile_cov: np.ndarray | None = None
 
     def parameters(self):
         """The model's provenance, as plain numbers and text (for ``Correction.parameters``)."""
@@ -295,6 +300,7 @@ def _tilt_at_fixes(
     roll_sd = np.full(m, np.nan)
     pitch_sd = np.full(m, np.nan)
     up = np.full(m, np.nan)
+    cov = np.full(m, np.nan)
     idx = np.flatnonzero(ok)
     if idx.size:
         gf_rows, gr_rows = _slope_functionals(
@@ -317,6 +323,8 @@ def _tilt_at_fixes(
         ).astype(int)
         pitch_sd[idx] = np.degrees(sd_f[near] / (1 + g_f**2))
         roll_sd[idx] = np.degrees(sd_r[near] / (1 + g_r**2))
+        unit = profile_covariance(fit, e[idx], n[idx], gf_rows, sample, wheelbase)
+        cov[idx] = np.degrees(np.degrees(unit[near])) / (1 + g_f**2) ** 2
     return TerrainTilt(
         roll,
         pitch,
@@ -331,6 +339,7 @@ def _tilt_at_fixes(
         float(spacing),
         float(wheelbase),
         float(track_width),
+        cov,
     )
 
 
@@ -383,79 +392,6 @@ def _track_pitch_sd(easting, northing, noise, baseline):
     return np.degrees(sd)
 
 
-def tilt_error_scale(terrain_pitch, terrain_sd, track_pitch, track_sd):
-    """The factor by which the terrain model's stated tilt uncertainties are too small.
-
-    The terrain model's pitch and the along-track pitch of the elevation profile estimate
-    the same pitch. The profile measures the slope along the track directly, from the
-    heights over the wheelbase, with the error its white height noise gives; the spline
-    and its smoothness prior cannot follow terrain detail finer than the knots, and its
-    posterior does not see what it misses. If both stated uncertainties were honest, the
-    mean square of their difference would be at most the sum of their variances (less,
-    by twice their covariance, through the heights they share: that covariance is
-    positive, so the sum is an upper bound and the excess over it a lower bound). The
-    excess is what the terrain model misses; relative to its mean stated variance::
-
-        k² = 1 + max(0, M[(p_terrain − p_track)²] − M[σ_terrain² + σ_track²]) / M[σ_terrain²]
-
-    with M a mean over the fixes that have both, the differences clipped at five robust
-    standard deviations (an outlier the rejection missed must not set the scale). The
-    model misses detail across the track as along it, so ``k`` scales the roll's stated
-    uncertainty as well as the pitch's.
-
-    Parameters
-    ----------
-    terrain_pitch, terrain_sd : numpy.ndarray
-        The terrain model's pitch and its stated standard deviation (degrees) per fix.
-    track_pitch, track_sd : numpy.ndarray
-        The elevation profile's pitch and its standard deviation (degrees) per fix.
-
-    Returns
-    -------
-    scale : float
-        ``k``, never below 1 (1 when fewer than :data:`_MIN_FIXES` fixes have both).
-    record : dict
-        ``tilt_error_scale``, ``tilt_error_scale_source`` (``"pitch cross-check"`` or
-        ``"none"``), ``tilt_error_scale_fixes``, and the RMS difference and its stated RMS
-        (``tilt_pitch_difference_rms_deg``, ``tilt_pitch_difference_stated_deg``).
-
-    Examples
-    --------
-    Pitches differing by 1° RMS where 0.5° RMS is stated, 0.3° of it the terrain's:
-
-    >>> rng = np.random.default_rng(0)
-    >>> track = rng.normal(0, 3, 5000)
-    >>> terrain = track + rng.normal(0, 1.0, 5000)
-    >>> k, record = tilt_error_scale(terrain, np.full(5000, 0.3), track, np.full(5000, 0.4))
-    >>> round(k, 1), record["tilt_error_scale_source"]  # √(1 + (1 − 0.25) / 0.09) = 3.06
-    (3.1, 'pitch cross-check')
-    """
-    d = np.asarray(terrain_pitch, float) - np.asarray(track_pitch, float)
-    stated = np.asarray(terrain_sd, float) ** 2 + np.asarray(track_sd, float) ** 2
-    ok = np.isfinite(d) & np.isfinite(stated)
-    none = {
-        "tilt_error_scale": 1.0,
-        "tilt_error_scale_source": "none",
-        "tilt_error_scale_fixes": int(ok.sum()),
-        "tilt_pitch_difference_rms_deg": None,
-        "tilt_pitch_difference_stated_deg": None,
-    }
-    if ok.sum() < _MIN_FIXES:
-        return 1.0, none
-    d, stated, own = d[ok], stated[ok], np.asarray(terrain_sd, float)[ok] ** 2
-    spread = 1.4826 * np.median(np.abs(d - np.median(d)))
-    d = np.clip(d, -5 * spread, 5 * spread) if spread > 0 else d
-    excess = max(float(np.mean(d**2) - np.mean(stated)), 0.0)
-    scale = float(np.sqrt(1 + excess / np.mean(own))) if np.mean(own) > 0 else 1.0
-    return scale, {
-        **none,
-        "tilt_error_scale": round(scale, 4),
-        "tilt_error_scale_source": "pitch cross-check",
-        "tilt_pitch_difference_rms_deg": round(float(np.sqrt(np.mean(d**2))), 4),
-        "tilt_pitch_difference_stated_deg": round(float(np.sqrt(np.mean(stated))), 4),
-    }
-
-
 def _worth_it(angle, sd):
     """Whether correcting by ``angle`` (of uncertainty ``sd``) removes more than it adds.
 
@@ -469,18 +405,6 @@ def _worth_it(angle, sd):
     noise = float(np.mean(sd[ok] ** 2))
     signal = max(mean_square - noise, 0.0)
     return signal > noise, float(np.sqrt(signal)), float(np.sqrt(noise))
-
-
-def _error_left(applied, seen, sd, scale):
-    """RMS tilt error (degrees) an axis leaves, with its uncertainty calibrated by ``scale``.
-
-    Applied: the estimate's error, ``scale``·``sd``. Not applied: the tilt itself, the
-    part the estimate sees (``seen``) and the detail it misses, (``scale``² − 1)·``sd``²
-    (the excess :func:`tilt_error_scale` finds is tilt the estimate does not contain).
-    """
-    if applied:
-        return scale * sd
-    return float(np.sqrt(seen**2 + (scale**2 - 1) * sd**2)) if scale > 1 else seen
 
 
 def _finite(value):
@@ -619,8 +543,9 @@ def tilt_for_correction(
         share = w_terrain / total
         params["pitch_weight_terrain"] = round(float(np.nanmedian(share)), 4)
         params["pitch_weight_track"] = round(1 - float(np.nanmedian(share)), 4)
+        shared = terrain.pitch_profile_cov * max(noise, 0.002) ** 2
         scale, record = tilt_error_scale(
-            terrain.pitch_deg, terrain.pitch_sigma_deg, track, track_sd
+            terrain.pitch_deg, terrain.pitch_sigma_deg, track, track_sd, shared
         )
         params.update(record)
     else:
@@ -641,8 +566,8 @@ def tilt_for_correction(
     )
     # what each axis leaves, calibrated: its uncertainty when applied, the tilt when not
     params.update(
-        tilt_roll_error_deg=_finite(_error_left(use_roll, roll_rms, roll_err, scale)),
-        tilt_pitch_error_deg=_finite(_error_left(use_pitch, pitch_rms, pitch_err, scale)),
+        tilt_roll_error_deg=_finite(error_left(use_roll, roll_rms, roll_err, scale)),
+        tilt_pitch_error_deg=_finite(error_left(use_pitch, pitch_rms, pitch_err, scale)),
     )
     left_out = []
     if not use_roll:
