@@ -84,9 +84,10 @@ class TerrainTilt:
     wheelbase_m, track_width_m : float
         The cart's footprint (m).
     pitch_profile_cov : numpy.ndarray or None
-        Covariance (degrees² per m² of white height-noise variance) of the pitch's error
-        with that of the elevation profile over the wheelbase, through the heights they
-        share (:func:`processing.positioning._tilt_calibration.profile_covariance`).
+        Covariance (degrees²) of the pitch's error with that of the elevation profile
+        over the wheelbase, through the heights they share, for white height noise of
+        the scale the fit assumed
+        (:func:`processing.positioning._tilt_calibration.profile_covariance`).
     """
 
     roll_deg: np.ndarray
@@ -543,7 +544,10 @@ def tilt_for_correction(
         share = w_terrain / total
         params["pitch_weight_terrain"] = round(float(np.nanmedian(share)), 4)
         params["pitch_weight_track"] = round(1 - float(np.nanmedian(share)), 4)
-        shared = terrain.pitch_profile_cov * max(noise, 0.002) ** 2
+        # the fit's last solve assumed a scale between the white noise and the final
+        # residual (not recorded): take the larger, so the covariance is not overstated
+        floor = max(noise, 0.002)
+        shared = terrain.pitch_profile_cov * (floor / max(floor, terrain.residual_m)) ** 2
         scale, record = tilt_error_scale(
             terrain.pitch_deg, terrain.pitch_sigma_deg, track, track_sd, shared
         )

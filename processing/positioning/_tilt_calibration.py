@@ -28,12 +28,14 @@ def profile_covariance(fit, e, n, g_rows, sample, baseline):
 
     The terrain's slope at fix j is gⱼ·coef, and the coefficients respond to the height
     of fix i by N⁻¹aᵢ/σ² (aᵢ the fix's row of the design, N the normal matrix of the
-    system, scaled to unit variance, σ the fit's per-fix scale); the profile's slope is
-    Σ bᵢuᵢ with bᵢ = (sᵢ − s̄)/Sₓₓ over the fixes within ``baseline``/2 along the track.
-    With white height noise of variance σₙ² their covariance is σₙ²·gⱼᵀN⁻¹vⱼ/σ² with
-    vⱼ = Σ bᵢaᵢ; the bilinear form comes from the fit's posterior variances by
-    polarisation, (q(g + v) − q(g − v))/4. The wander's columns are left out: the
-    weights bᵢ sum to zero within a window, which rarely straddles a wander time bin.
+    system, its rows scaled by the per-fix scale σ the solve assumed); the profile's
+    slope is Σ bᵢuᵢ with bᵢ = (sᵢ − s̄)/Sₓₓ over the fixes within ``baseline``/2 along
+    the track. With white height noise of variance σₙ² their covariance is
+    (σₙ/σ)²·gⱼᵀN⁻¹vⱼ with vⱼ = Σ bᵢaᵢ; this returns gⱼᵀN⁻¹vⱼ, the covariance when the
+    noise is what the solve assumed. The bilinear form comes from the fit's posterior
+    variances by polarisation, (q(g + v) − q(g − v))/4. The wander's columns are left
+    out: the weights bᵢ sum to zero within a window, which rarely straddles a wander
+    time bin.
 
     Parameters
     ----------
@@ -51,7 +53,8 @@ def profile_covariance(fit, e, n, g_rows, sample, baseline):
     Returns
     -------
     numpy.ndarray
-        Per sample fix, the covariance per unit white-noise variance (1/m², slope²/m²).
+        Per sample fix, the covariance of the two slopes (dimensionless², slope units)
+        for white noise of the solve's scale.
     """
     s = np.r_[0.0, np.cumsum(np.hypot(np.diff(e), np.diff(n)))]
     lo = np.searchsorted(s, s[sample] - baseline / 2, side="left")
@@ -75,7 +78,7 @@ def profile_covariance(fit, e, n, g_rows, sample, baseline):
     v = (weights[:, used] @ design).tocsr()
     g = g_rows[sample]
     q = fit.posterior_sd(sp.vstack([g + v, g - v], format="csr")) ** 2
-    return (q[: sample.size] - q[sample.size :]) / 4 / fit.sigma**2
+    return (q[: sample.size] - q[sample.size :]) / 4
 
 
 def tilt_error_scale(terrain_pitch, terrain_sd, track_pitch, track_sd, covariance=0.0):
