@@ -13,6 +13,7 @@ from processing.positioning import (
     WHEELBASE,
     attitude_from_track,
     euler_from_attitude,
+    pitch_from_track,
     terrain_tilt,
     tilt_for_correction,
 )
@@ -443,3 +444,28 @@ def test_the_position_error_is_honest_on_rough_ground_with_exact_heights(seed):
     assert p["tilt_pitch_difference_rms_deg"] > p["tilt_pitch_difference_stated_deg"]
     truth = _per_axis_error(c, sim.truth)
     assert 0.7 * truth < p["position_error_m"] < 1.5 * truth, (p["position_error_m"], truth)
+
+
+@pytest.mark.slow
+def test_the_shared_heights_covariance_matches_monte_carlo():
+    """The terrain's and the profile's pitch share the heights: their errors correlate.
+    Over repeated noise draws on a plane, the empirical covariance of the two errors is
+    what ``pitch_profile_cov`` predicts from the fit (between the bounds the fit's
+    unrecorded solve scale allows: noise, and the final residual), and as large as the
+    terrain's own error variance, which an independent pair's zero would leave out."""
+    east, north, heading = lawnmower(azimuth=25.0)
+    grade = (0.03, 0.06)
+    _, pitch = plane_attitude(*grade, heading)
+    rng = np.random.default_rng(0)
+    terrain_err, track_err, low, high = [], [], [], []
+    for _ in range(12):
+        up = grade[0] * east + grade[1] * north + rng.normal(0, 0.02, east.size)
+        tilt = terrain_tilt(east, north, up, heading, wander=None)
+        terrain_err.append(tilt.pitch_deg - pitch)
+        track_err.append(pitch_from_track(east, north, up, baseline=tilt.wheelbase_m) - pitch)
+        low.append(np.mean(tilt.pitch_profile_cov))
+        high.append(low[-1] * (tilt.noise_m / tilt.residual_m) ** 2)
+    empirical = float(np.mean(np.multiply(terrain_err, track_err)))
+    assert 0.8 * np.mean(low) < empirical < 1.2 * np.mean(high), (empirical, low, high)
+    # as large as the terrain's own error variance: what the excess is measured against
+    assert empirical > 0.5 * np.mean(np.square(terrain_err))
