@@ -324,8 +324,11 @@ def _tilt_at_fixes(
         ).astype(int)
         pitch_sd[idx] = np.degrees(sd_f[near] / (1 + g_f**2))
         roll_sd[idx] = np.degrees(sd_r[near] / (1 + g_r**2))
-        unit = profile_covariance(fit, e[idx], n[idx], gf_rows, sample, wheelbase)
-        cov[idx] = np.degrees(np.degrees(unit[near])) / (1 + g_f**2) ** 2
+        # the calibration needs only its mean: every other sample fix, filled as the sds
+        few = sample[::2]
+        unit = profile_covariance(fit, e[idx], n[idx], gf_rows, few, wheelbase)
+        fill = np.clip(np.round(np.interp(np.arange(idx.size), few, np.arange(few.size))), 0, None)
+        cov[idx] = np.degrees(np.degrees(unit[fill.astype(int)])) / (1 + g_f**2) ** 2
     return TerrainTilt(
         roll,
         pitch,
@@ -557,7 +560,8 @@ def tilt_for_correction(
         roll = roll_sd = np.full(u.size, np.nan)
         params.update(pitch_weight_terrain=0.0, pitch_weight_track=1.0)
         scale, record = tilt_error_scale(pitch, pitch_sd, np.nan, np.nan)
-        params.update(record, tilt_error_scale_reason="no terrain model to cross-check")
+        record["tilt_error_scale_reason"] = "no terrain model to cross-check"
+        params.update(record)
     # the gate compares the stated uncertainties: the detail the model misses is left
     # whether an axis is applied or not, so the calibration does not change the decision
     use_roll, roll_rms, roll_err = _worth_it(roll, roll_sd)

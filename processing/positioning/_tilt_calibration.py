@@ -116,7 +116,8 @@ def tilt_error_scale(terrain_pitch, terrain_sd, track_pitch, track_sd, covarianc
         ``k``, never below 1 (1 when fewer than 30 fixes have both).
     record : dict
         ``tilt_error_scale``, ``tilt_error_scale_source`` (``"pitch cross-check"`` or
-        ``"none"``), ``tilt_error_scale_fixes``, and the RMS difference and the RMS its
+        ``"none"``, with ``tilt_error_scale_reason``), ``tilt_error_scale_fixes``, and the
+        RMS difference and the RMS its
         stated uncertainties allow (``tilt_pitch_difference_rms_deg``,
         ``tilt_pitch_difference_stated_deg``).
 
@@ -141,6 +142,7 @@ def tilt_error_scale(terrain_pitch, terrain_sd, track_pitch, track_sd, covarianc
         "tilt_error_scale_fixes": int(ok.sum()),
         "tilt_pitch_difference_rms_deg": None,
         "tilt_pitch_difference_stated_deg": None,
+        "tilt_error_scale_reason": f"fewer than {_MIN_FIXES} fixes carry both pitches",
     }
     if ok.sum() < _MIN_FIXES:
         return 1.0, none
@@ -153,6 +155,7 @@ def tilt_error_scale(terrain_pitch, terrain_sd, track_pitch, track_sd, covarianc
         **none,
         "tilt_error_scale": round(scale, 4),
         "tilt_error_scale_source": "pitch cross-check",
+        "tilt_error_scale_reason": None,
         "tilt_pitch_difference_rms_deg": round(float(np.sqrt(np.mean(d**2))), 4),
         "tilt_pitch_difference_stated_deg": round(float(np.sqrt(np.mean(stated))), 4),
     }
