@@ -551,7 +551,7 @@ def tilt_for_correction(
         # residual (not recorded): take the larger, so the covariance is not overstated
         floor = max(noise, 0.002)
         shared = terrain.pitch_profile_cov * (floor / max(floor, terrain.residual_m)) ** 2
-        scale, record = tilt_error_scale(
+        _, missed, record = tilt_error_scale(
             terrain.pitch_deg, terrain.pitch_sigma_deg, track, track_sd, shared
         )
         params.update(record)
@@ -559,7 +559,7 @@ def tilt_for_correction(
         pitch, pitch_sd = track, track_sd
         roll = roll_sd = np.full(u.size, np.nan)
         params.update(pitch_weight_terrain=0.0, pitch_weight_track=1.0)
-        scale, record = tilt_error_scale(pitch, pitch_sd, np.nan, np.nan)
+        _, missed, record = tilt_error_scale(pitch, pitch_sd, np.nan, np.nan)
         record["tilt_error_scale_reason"] = "no terrain model to cross-check"
         params.update(record)
     # the gate compares the stated uncertainties: the detail the model misses is left
@@ -572,10 +572,11 @@ def tilt_for_correction(
         tilt_pitch_rms_deg=round(pitch_rms, 4),
         tilt_pitch_sigma_deg=round(pitch_err, 4) if np.isfinite(pitch_err) else None,
     )
-    # what each axis leaves, calibrated: its uncertainty when applied, the tilt when not
+    # what each axis leaves: its uncertainty when applied, the tilt when not, and either
+    # way the terrain detail the model misses
     params.update(
-        tilt_roll_error_deg=_finite(error_left(use_roll, roll_rms, roll_err, scale)),
-        tilt_pitch_error_deg=_finite(error_left(use_pitch, pitch_rms, pitch_err, scale)),
+        tilt_roll_error_deg=_finite(error_left(use_roll, roll_rms, roll_err, missed)),
+        tilt_pitch_error_deg=_finite(error_left(use_pitch, pitch_rms, pitch_err, missed)),
     )
     left_out = []
     if not use_roll:

@@ -98,8 +98,10 @@ def tilt_error_scale(terrain_pitch, terrain_sd, track_pitch, track_sd, covarianc
 
     with M a mean over the fixes that have both, the differences clipped at five robust
     standard deviations (an outlier the rejection missed must not set the scale). The
-    model misses detail across the track as along it, so ``k`` scales the roll's stated
-    uncertainty as well as the pitch's.
+    excess itself, √excess (``tilt_missed_detail_deg``), is tilt of the terrain the model
+    does not see: :func:`error_left` adds it in quadrature to what each axis leaves (the
+    model misses detail across the track as along it; it is terrain, so it does not grow
+    with an axis's noise).
 
     Parameters
     ----------
@@ -114,10 +116,12 @@ def tilt_error_scale(terrain_pitch, terrain_sd, track_pitch, track_sd, covarianc
     -------
     scale : float
         ``k``, never below 1 (1 when fewer than 30 fixes have both).
+    missed : float
+        √excess (degrees): the RMS tilt of the detail the model misses.
     record : dict
         ``tilt_error_scale``, ``tilt_error_scale_source`` (``"pitch cross-check"`` or
-        ``"none"``, with ``tilt_error_scale_reason``), ``tilt_error_scale_fixes``, and the
-        RMS difference and the RMS its
+        ``"none"``, with ``tilt_error_scale_reason``), ``tilt_error_scale_fixes``,
+        ``tilt_missed_detail_deg``, and the RMS difference and the RMS its
         stated uncertainties allow (``tilt_pitch_difference_rms_deg``,
         ``tilt_pitch_difference_stated_deg``).
 
@@ -128,9 +132,9 @@ def tilt_error_scale(terrain_pitch, terrain_sd, track_pitch, track_sd, covarianc
     >>> rng = np.random.default_rng(0)
     >>> track = rng.normal(0, 3, 5000)
     >>> terrain = track + rng.normal(0, 1.0, 5000)
-    >>> k, record = tilt_error_scale(terrain, np.full(5000, 0.3), track, np.full(5000, 0.4))
-    >>> round(k, 1), record["tilt_error_scale_source"]  # √(1 + (1 − 0.25) / 0.09) = 3.06
-    (3.1, 'pitch cross-check')
+    >>> k, missed, record = tilt_error_scale(terrain, np.full(5000, 0.3), track, np.full(5000, 0.4))
+    >>> round(k, 1), round(missed, 1), record["tilt_error_scale_source"]  # √(1 + 0.75 / 0.09)
+    (3.1, 0.9, 'pitch cross-check')
     """
     d = np.asarray(terrain_pitch, float) - np.asarray(track_pitch, float)
     own = np.broadcast_to(np.asarray(terrain_sd, float) ** 2, d.shape)
@@ -140,37 +144,41 @@ def tilt_error_scale(terrain_pitch, terrain_sd, track_pitch, track_sd, covarianc
         "tilt_error_scale": 1.0,
         "tilt_error_scale_source": "none",
         "tilt_error_scale_fixes": int(ok.sum()),
+        "tilt_missed_detail_deg": 0.0,
         "tilt_pitch_difference_rms_deg": None,
         "tilt_pitch_difference_stated_deg": None,
         "tilt_error_scale_reason": f"fewer than {_MIN_FIXES} fixes carry both pitches",
     }
     if ok.sum() < _MIN_FIXES:
-        return 1.0, none
+        return 1.0, 0.0, none
     d, stated, own = d[ok], np.maximum(stated[ok], 0.0), own[ok]
     spread = 1.4826 * np.median(np.abs(d - np.median(d)))
     d = np.clip(d, -_CLIP * spread, _CLIP * spread) if spread > 0 else d
     excess = max(float(np.mean(d**2) - np.mean(stated)), 0.0)
     scale = float(np.sqrt(1 + excess / np.mean(own))) if np.mean(own) > 0 else 1.0
-    return scale, {
-        **none,
-        "tilt_error_scale": round(scale, 4),
-        "tilt_error_scale_source": "pitch cross-check",
-        "tilt_error_scale_reason": None,
-        "tilt_pitch_difference_rms_deg": round(float(np.sqrt(np.mean(d**2))), 4),
-        "tilt_pitch_difference_stated_deg": round(float(np.sqrt(np.mean(stated))), 4),
-    }
+    return (
+        scale,
+        float(np.sqrt(excess)),
+        {
+            **none,
+            "tilt_error_scale": round(scale, 4),
+            "tilt_missed_detail_deg": round(float(np.sqrt(excess)), 4),
+            "tilt_error_scale_source": "pitch cross-check",
+            "tilt_error_scale_reason": None,
+            "tilt_pitch_difference_rms_deg": round(float(np.sqrt(np.mean(d**2))), 4),
+            "tilt_pitch_difference_stated_deg": round(float(np.sqrt(np.mean(stated))), 4),
+        },
+    )
 
 
-def error_left(applied, seen, sd, scale):
-    """RMS tilt error (degrees) an axis leaves, with its uncertainty calibrated by ``scale``.
+def error_left(applied, seen, sd, missed):
+    """RMS tilt error (degrees) an axis leaves, the terrain detail the model misses included.
 
-    Applied: the estimate's error, ``scale``·``sd``. Not applied: the tilt itself, the
-    part the estimate sees (``seen``) and the detail it misses, (``scale``² − 1)·``sd``²
-    (the excess :func:`tilt_error_scale` finds is tilt the estimate does not contain).
+    Applied: the estimate's stated error ``sd`` and the missed detail ``missed`` (of
+    :func:`tilt_error_scale`) in quadrature. Not applied: the tilt itself, the part the
+    estimate sees (``seen``) and the missed detail, in quadrature.
 
-    >>> error_left(True, 2.0, 0.5, 2.0), round(error_left(False, 2.0, 0.5, 2.0), 3)
-    (1.0, 2.179)
+    >>> round(error_left(True, 2.0, 0.5, 1.2), 3), round(error_left(False, 2.0, 0.5, 1.2), 3)
+    (1.3, 2.332)
     """
-    if applied:
-        return scale * sd
-    return float(np.sqrt(seen**2 + (scale**2 - 1) * sd**2)) if scale > 1 else seen
+    return float(np.hypot(sd if applied else seen, missed))

@@ -399,16 +399,19 @@ def test_tilt_error_scale_finds_a_known_excess_and_never_shrinks():
     track = truth + rng.normal(0, 0.4, truth.size)
     for excess in (0.0, 0.3, 0.9):
         terrain = truth + rng.normal(0, 0.3, truth.size) + rng.normal(0, excess, truth.size)
-        k, record = tilt_error_scale(
+        k, missed, record = tilt_error_scale(
             terrain, np.full(truth.size, 0.3), track, np.full(truth.size, 0.4)
         )
         assert k == pytest.approx(np.sqrt(1 + excess**2 / 0.09), rel=0.05, abs=0.05), excess
+        assert missed == pytest.approx(excess, abs=0.06)
         assert k >= 1 and record["tilt_error_scale"] == round(k, 4)
         assert record["tilt_error_scale_source"] == "pitch cross-check"
     # over-stated uncertainties are not shrunk; too few fixes: no scale, and said
-    k, _ = tilt_error_scale(truth, np.full(truth.size, 1.0), track, np.full(truth.size, 1.0))
-    assert k == 1.0
-    k, record = tilt_error_scale(truth[:10], np.ones(10), track[:10], np.ones(10))
+    k, missed, _ = tilt_error_scale(
+        truth, np.full(truth.size, 1.0), track, np.full(truth.size, 1.0)
+    )
+    assert k == 1.0 and missed == 0.0
+    k, _, record = tilt_error_scale(truth[:10], np.ones(10), track[:10], np.ones(10))
     assert k == 1.0 and record["tilt_error_scale_source"] == "none"
 
 
