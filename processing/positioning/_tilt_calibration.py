@@ -97,11 +97,13 @@ def tilt_error_scale(terrain_pitch, terrain_sd, track_pitch, track_sd, covarianc
                  / M[σ_terrain²]
 
     with M a mean over the fixes that have both, the differences clipped at five robust
-    standard deviations (an outlier the rejection missed must not set the scale). The
-    excess itself, √excess (``tilt_missed_detail_deg``), is tilt of the terrain the model
-    does not see: :func:`error_left` adds it in quadrature to what each axis leaves (the
-    model misses detail across the track as along it; it is terrain, so it does not grow
-    with an axis's noise).
+    standard deviations (an outlier the rejection missed must not set the scale), and
+    the excess at most the pitch's own mean square as the profile sees it,
+    M[p_track² − σ_track²] (missed detail is tilt). Its root, √excess
+    (``tilt_missed_detail_deg``), is tilt of the terrain the model does not see:
+    :func:`error_left` adds it in quadrature to what each axis leaves (the model misses
+    detail across the track as along it; it is terrain, so it does not grow with an
+    axis's noise).
 
     Parameters
     ----------
@@ -151,10 +153,14 @@ def tilt_error_scale(terrain_pitch, terrain_sd, track_pitch, track_sd, covarianc
     }
     if ok.sum() < _MIN_FIXES:
         return 1.0, 0.0, none
+    profile = np.asarray(track_pitch, float)[ok] ** 2 - np.asarray(track_sd, float)[ok] ** 2
     d, stated, own = d[ok], np.maximum(stated[ok], 0.0), own[ok]
     spread = 1.4826 * np.median(np.abs(d - np.median(d)))
     d = np.clip(d, -_CLIP * spread, _CLIP * spread) if spread > 0 else d
     excess = max(float(np.mean(d**2) - np.mean(stated)), 0.0)
+    # missed detail is tilt: no more than the tilt the profile sees (its unbiased mean
+    # square); a larger excess is something else (a mis-timed track, say)
+    excess = min(excess, max(float(np.mean(profile)), 0.0))
     scale = float(np.sqrt(1 + excess / np.mean(own))) if np.mean(own) > 0 else 1.0
     return (
         scale,
