@@ -81,6 +81,7 @@ from ._terrain_tilt import (
     terrain_tilt,
     tilt_for_correction,
 )
+from ._tilt_calibration import tilt_error_scale
 from ._track_frames import (
     attitude_from_track,
     minimal_twist_frames,
@@ -148,6 +149,7 @@ __all__ = [
     "TiltChoice",
     "lever_arm_error",
     "terrain_tilt",
+    "tilt_error_scale",
     "tilt_for_correction",
     "FIX_TYPES",
     "FIX_TYPE_SIGMA",

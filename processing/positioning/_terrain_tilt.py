@@ -26,6 +26,7 @@ import scipy.sparse as sp
 from .._validation import check_float_array, check_number
 from ..errors import SurveyError, TooFewFixesError
 from ._terrain_model import BLOCK_LENGTH, CURVATURE, WANDER, check_wander, fit_terrain, white_noise
+from ._tilt_calibration import error_left, profile_covariance, tilt_error_scale
 
 __all__ = [
     "TRACK_WIDTH",
@@ -82,6 +83,11 @@ class TerrainTilt:
         Knot spacing of the spline (m).
     wheelbase_m, track_width_m : float
         The cart's footprint (m).
+    pitch_profile_cov : numpy.ndarray or None
+        Covariance (degrees²) of the pitch's error with that of the elevation profile
+        over the wheelbase, through the heights they share, for white height noise of
+        the scale the fit assumed
+        (:func:`processing.positioning._tilt_calibration.profile_covariance`).
     """
 
     roll_deg: np.ndarray
@@ -97,6 +103,7 @@ class TerrainTilt:
     spacing_m: float
     wheelbase_m: float
     track_width_m: float
+    pitch_profile_cov: np.ndarray | None = None
 
     def parameters(self):
         """The model's provenance, as plain numbers and text (for ``Correction.parameters``)."""
@@ -294,6 +301,7 @@ def _tilt_at_fixes(
     roll_sd = np.full(m, np.nan)
     pitch_sd = np.full(m, np.nan)
     up = np.full(m, np.nan)
+    cov = np.full(m, np.nan)
     idx = np.flatnonzero(ok)
     if idx.size:
         # the slopes from the wheels' heights; sparse rows only where the variance is needed
@@ -326,6 +334,11 @@ def _tilt_at_fixes(
         ).astype(int)
         pitch_sd[idx] = np.degrees(sd_f[near] / (1 + g_f**2))
         roll_sd[idx] = np.degrees(sd_r[near] / (1 + g_r**2))
+        # the calibration needs only its mean: every other sample fix, filled as the sds
+        few = sample[::2]
+        unit = profile_covariance(fit, e[idx], n[idx], gf_rows, few, wheelbase)
+        fill = np.clip(np.round(np.interp(np.arange(idx.size), few, np.arange(few.size))), 0, None)
+        cov[idx] = np.degrees(np.degrees(unit[fill.astype(int)])) / (1 + g_f**2) ** 2
     return TerrainTilt(
         roll,
         pitch,
@@ -340,6 +353,7 @@ def _tilt_at_fixes(
         float(spacing),
         float(wheelbase),
         float(track_width),
+        cov,
     )
 
 
@@ -361,7 +375,8 @@ class TiltChoice:
         Provenance: ``tilt_source`` (``"terrain model"``, ``"elevation profile"`` or
         ``"none"``), ``tilt_reason`` (what was left out and why, else None), ``tilt`` (a
         sentence), the footprint, the terrain model's noise, residual and rejected fixes,
-        the pitch weights and the RMS of each angle and of its uncertainty.
+        the pitch weights, the RMS of each angle and of its stated uncertainty, the
+        calibration of :func:`tilt_error_scale` and the error each axis leaves.
     terrain : TerrainTilt or None
         The terrain estimate, None when no terrain model could be fitted.
     """
@@ -415,7 +430,8 @@ def lever_arm_error(parameters, height):
 
     A tilt error δ moves the ground point by ``height``·sin δ: across track for roll,
     along it for pitch. Each axis leaves ``tilt_*_error_deg`` of :func:`tilt_for_correction`
-    (its uncertainty when applied, the tilt itself when not); the per-axis error is the
+    (its uncertainty when applied, the tilt itself when not, both calibrated by
+    :func:`tilt_error_scale`); the per-axis error is the
     root mean square of the two displacements over the two axes. It leaves out the GPS
     noise the smoother leaves, which is smaller wherever the tilt matters.
 
@@ -466,7 +482,11 @@ def tilt_for_correction(
     with the terrain model's rejected fixes interpolated over). Each axis is applied only
     where it would remove more error than it adds: when the mean square of the estimate
     exceeds twice the mean square of its uncertainty (see :func:`_worth_it`); else it is
-    left at 0 and ``tilt_reason`` says so.
+    left at 0 and ``tilt_reason`` says so. The error each axis leaves
+    (``tilt_roll_error_deg``, ``tilt_pitch_error_deg``, for :func:`lever_arm_error`) is
+    calibrated on the survey by :func:`tilt_error_scale` (``tilt_error_scale`` and how
+    it was found are recorded); the decision compares the stated uncertainties, since the
+    detail the calibration adds is left whether an axis is applied or not.
 
     Parameters
     ----------
@@ -537,10 +557,23 @@ def tilt_for_correction(
         share = w_terrain / total
         params["pitch_weight_terrain"] = round(float(np.nanmedian(share)), 4)
         params["pitch_weight_track"] = round(1 - float(np.nanmedian(share)), 4)
+        # the fit's last solve assumed a scale between the white noise and the final
+        # residual (not recorded): take the larger, so the covariance is not overstated
+        floor = max(noise, 0.002)
+        shared = terrain.pitch_profile_cov * (floor / max(floor, terrain.residual_m)) ** 2
+        _, missed, record = tilt_error_scale(
+            terrain.pitch_deg, terrain.pitch_sigma_deg, track, track_sd, shared
+        )
+        params.update(record)
     else:
         pitch, pitch_sd = track, track_sd
         roll = roll_sd = np.full(u.size, np.nan)
         params.update(pitch_weight_terrain=0.0, pitch_weight_track=1.0)
+        _, missed, record = tilt_error_scale(pitch, pitch_sd, np.nan, np.nan)
+        record["tilt_error_scale_reason"] = "no terrain model to cross-check"
+        params.update(record)
+    # the gate compares the stated uncertainties: the detail the model misses is left
+    # whether an axis is applied or not, so the calibration does not change the decision
     use_roll, roll_rms, roll_err = _worth_it(roll, roll_sd)
     use_pitch, pitch_rms, pitch_err = _worth_it(pitch, pitch_sd)
     params.update(
@@ -549,10 +582,11 @@ def tilt_for_correction(
         tilt_pitch_rms_deg=round(pitch_rms, 4),
         tilt_pitch_sigma_deg=round(pitch_err, 4) if np.isfinite(pitch_err) else None,
     )
-    # what each axis leaves: its uncertainty when applied, the tilt it sees when not
+    # what each axis leaves: its uncertainty when applied, the tilt when not, and either
+    # way the terrain detail the model misses
     params.update(
-        tilt_roll_error_deg=_finite(roll_err if use_roll else roll_rms),
-        tilt_pitch_error_deg=_finite(pitch_err if use_pitch else pitch_rms),
+        tilt_roll_error_deg=_finite(error_left(use_roll, roll_rms, roll_err, missed)),
+        tilt_pitch_error_deg=_finite(error_left(use_pitch, pitch_rms, pitch_err, missed)),
     )
     left_out = []
     if not use_roll:
