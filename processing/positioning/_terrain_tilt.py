@@ -336,7 +336,7 @@ def _tilt_at_fixes(
         roll_sd[idx] = np.degrees(sd_r[near] / (1 + g_r**2))
         # the calibration needs only its mean: every other sample fix, filled as the sds
         few = sample[::2]
-        unit = profile_covariance(fit, e[idx], n[idx], gf_rows, few, wheelbase)
+        unit = profile_covariance(fit, e[idx], n[idx], gf_rows[::2], few, wheelbase)
         fill = np.clip(np.round(np.interp(np.arange(idx.size), few, np.arange(few.size))), 0, None)
         cov[idx] = np.degrees(np.degrees(unit[fill.astype(int)])) / (1 + g_f**2) ** 2
     return TerrainTilt(

@@ -44,7 +44,7 @@ def profile_covariance(fit, e, n, g_rows, sample, baseline):
     e, n : numpy.ndarray
         Positions (m, local frame) of the fixes the slopes are for, in travel order.
     g_rows : scipy.sparse.csr_array
-        The terrain's slope functional at each of those fixes.
+        The terrain's slope functional at each fix of ``sample`` (one row each).
     sample : numpy.ndarray of int
         The fixes at which to compute it.
     baseline : float
@@ -76,7 +76,7 @@ def profile_covariance(fit, e, n, g_rows, sample, baseline):
     used = np.unique(np.concatenate(cols))
     design = fit.design(e[used], n[used])
     v = (weights[:, used] @ design).tocsr()
-    g = g_rows[sample]
+    g = g_rows
     q = fit.posterior_sd(sp.vstack([g + v, g - v], format="csr")) ** 2
     return (q[: sample.size] - q[sample.size :]) / 4
 
