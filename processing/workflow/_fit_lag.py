@@ -142,11 +142,16 @@ def _kept(before, record, applied, total, estimate, refits):
     if refits == 0:
         # the applied lag (or none) is the herringbone's: its record stands
         return {**before, **fits}
-    # the applied lag is the fits' of the last round
+    # the applied lag (or none) is the fits' of the last round
     record = {**record, **fits}
     if applied:
         record.update(latency_s=applied, latency_source="estimated", latency_reason=None)
         record.pop("latency_estimate_s", None)
+    else:
+        record.update(latency_s=None, latency_source="none", latency_estimate_s=float(total))
+        record["latency_reason"] = (
+            record.get("latency_reason") or f"on the fitted dipoles: {reason}"
+        )
     return record
 
 
