@@ -24,7 +24,7 @@ from ._gridding import (
     grid_channel,
 )
 from ._grouping import group_labels, join_picks, link_picks, pick_anomalies
-from ._levels import levelled_readings, remove_level
+from ._levels import level_groups, level_window, levelled_readings, remove_level, running_level
 from ._selection import dedupe, keep_strong
 from ._settings import AnomalySettings
 from ._targets import (
@@ -62,8 +62,11 @@ __all__ = [
     "SensorChannels",
     "guess_channels",
     "AnomalySettings",
+    "level_groups",
+    "level_window",
     "levelled_readings",
     "remove_level",
+    "running_level",
     "data_errors",
     "group_labels",
     "link_picks",

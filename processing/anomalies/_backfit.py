@@ -8,7 +8,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..dipoles import fit_seeded
-from ._levels import remove_level
+from ._levels import level_window, remove_level
 from ._selection import distances_to, fit_position, keep_strong, nearest_point
 
 __all__ = ["backfit_channel", "fit_group", "model_near", "window"]
@@ -92,9 +92,10 @@ def backfit_channel(
     re-estimates the background level from what all the fits leave (the level first
     removed is lifted by dense anomalies).
 
-    The level is re-estimated per line when ``line`` labels are given (drift between
-    lines), from the residual: over dense anomalies a line's raw readings hold too
-    little background for its level, its residual does not.
+    The level is re-estimated along each line when ``line`` labels are given (drift
+    between and along lines, :func:`processing.anomalies.remove_level` over
+    ``settings.level_length``), from the residual: over dense anomalies a line's raw
+    readings hold too little background for its level, its residual does not.
 
     ``start`` is (fits, level) of an earlier call: its fits join the group of their
     nearest pick and seed it.
@@ -152,5 +153,6 @@ def backfit_channel(
             clean[index] - level[index] - model_near(everything, east, north, height, index, reach)
         )
         labels_of_line = None if line is None else np.asarray(line)[index]
-        level[index] += residual - remove_level(residual, line=labels_of_line)
+        run = level_window(east[index], north[index], settings.level_length, labels_of_line)
+        level[index] += residual - remove_level(residual, line=labels_of_line, window=run)
     return [f for group in fits.values() for f in group], level

@@ -16,7 +16,7 @@ from ..dipoles import fit_gates
 from ..errors import SurveyError
 from ._backfit import window
 from ._gridding import grid as make_grid
-from ._levels import levelled_readings, remove_level
+from ._levels import level_window, levelled_readings, remove_level
 from ._selection import fit_position
 from ._weights import data_errors
 
@@ -70,7 +70,7 @@ def refit_gates(survey, fitted, east, north, *, gates, times, height, spacing, s
     if not fitted.rows:
         return []
     n_gates = len(gates)
-    levelled = [levelled_readings(survey, east, north, g) for g in gates]
+    levelled = [levelled_readings(survey, east, north, g, settings=settings) for g in gates]
     clean = np.column_stack([c for c, _ in levelled])
     noise = [float(s) for _, s in levelled]
     ok = np.isfinite(east) & np.isfinite(north) & np.all(np.isfinite(clean), axis=1)
@@ -124,8 +124,10 @@ def refit_gates(survey, fitted, east, north, *, gates, times, height, spacing, s
         residual = clean[index] - level[index]
         residual -= _models_near(gate_fits, east, north, height, index, reach, n_gates)
         labels = None if line is None else np.asarray(line)[index]
+        run = level_window(east[index], north[index], settings.level_length, labels)
         for k in range(n_gates):
-            level[index, k] += residual[:, k] - remove_level(residual[:, k], line=labels)
+            change = residual[:, k] - remove_level(residual[:, k], line=labels, window=run)
+            level[index, k] += change
     rows = []
     for (meta, reference, count), fit in zip(fitted.rows, gate_fits, strict=True):
         if fit is None:

@@ -82,6 +82,10 @@ class AnomalySettings:
         than the true pair.
     min_coherence : float
         Fits explaining less than this share of their window's variance are flagged unreliable.
+    level_length : float
+        Length (m) of the running background level along each line (and each sensor of an
+        array): a sigma-clipped running median (:func:`processing.anomalies.running_level`)
+        that follows an instrument's drift, several times longer than an anomaly.
 
     Raises
     ------
@@ -123,6 +127,7 @@ got 0. Fix: give sweeps=1 or more (1: each group fitted once, alone).
     refit_close_emi: bool = True
     refit_close_mag: bool = False
     min_coherence: float = 0.8
+    level_length: float = 15.0
 
     def __post_init__(self):
         for name, low, strict, fix in _POSITIVE:
@@ -223,6 +228,7 @@ _POSITIVE = (
     ("dedupe_distance", 0.0, False, "give the dedupe distance in metres (e.g. 0.3)"),
     ("close_distance", 0.0, False, "give the close-fit distance in metres (e.g. 1.2)"),
     ("min_coherence", 0.0, False, "give min_coherence between 0 and 1 (e.g. 0.8)"),
+    ("level_length", 0.0, True, "give the running level's length along track in metres (e.g. 15)"),
 )
 # (field, least value, how to fix it)
 _COUNTS = (

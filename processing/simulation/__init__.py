@@ -29,6 +29,7 @@ from ._simulate import (
     realistic_survey,
     simulate,
 )
+from ._strip import ARRAY_SENSORS, STRIP_HEIGHT, VerificationStrip, verification_strip
 from ._terrain import (
     DEFAULT_BUMPS,
     Bump,
@@ -68,4 +69,8 @@ __all__ = [
     "sensor_channels",
     "imu_log",
     "inject_latency",
+    "ARRAY_SENSORS",
+    "STRIP_HEIGHT",
+    "VerificationStrip",
+    "verification_strip",
 ]

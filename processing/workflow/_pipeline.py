@@ -20,6 +20,7 @@ from ..anomalies import (
     fit_anomalies,
     fits_table,
     grid_channel,
+    level_groups,
     levelled_readings,
     refit_gates,
 )
@@ -104,7 +105,7 @@ def _fit_channels(survey, correction, sensors, settings, report, span=(0.2, 1.0)
     grids, picks, rows, evidence = {}, [], [], []
     for k, (kind, channel, height) in enumerate(channels):
         east, north = channel_positions(survey, correction, **offsets.get(channel, {}))
-        clean, noise = levelled_readings(survey, east, north, channel)
+        clean, noise = levelled_readings(survey, east, north, channel, settings=settings)
         report(lo + (hi - lo) * k / len(channels), f"gridding {channel}")
         grid = grid_channel(east, north, clean, settings=settings, crs=survey.crs, channel=channel)
         grids[channel] = grid
@@ -117,7 +118,7 @@ def _fit_channels(survey, correction, sensors, settings, report, span=(0.2, 1.0)
             noise,
             grid,
             height=height,
-            line=survey.get("line"),
+            line=level_groups(survey),
             field_inclination=sensors["field_inclination"],
             field_declination=sensors["field_declination"],
             settings=settings,
@@ -139,7 +140,7 @@ def _fit_channels(survey, correction, sensors, settings, report, span=(0.2, 1.0)
                     height=height,
                     spacing=grid.spacing,
                     settings=settings,
-                    line=survey.get("line"),
+                    line=level_groups(survey),
                 )
             )
         else:
