@@ -1,4 +1,4 @@
-"""Gridding, picking, levels, grouping, data weights, backfitting, selection and the fits.
+"""Gridding, picking, levels, grouping, data weights, backfitting, selection, the fits and QC.
 
 :func:`fit_anomalies` is the one anomaly-fitting path (``cartgps process``, the report and
 the dipoles panel); :class:`AnomalySettings` holds its tuned values. Conventions (axes,
@@ -25,6 +25,8 @@ from ._gridding import (
 )
 from ._grouping import group_labels, join_picks, link_picks, pick_anomalies
 from ._levels import levelled_readings, remove_level
+from ._qc import DEFAULT_FOOTPRINT_M, QC_COLUMNS, QC_STATUSES, SurveyQC, survey_qc
+from ._qc_settings import QCSettings, read_qc_settings
 from ._selection import dedupe, keep_strong
 from ._settings import AnomalySettings
 from ._targets import (
@@ -77,4 +79,11 @@ __all__ = [
     "fit_anomalies",
     "fits_table",
     "refit_gates",
+    "DEFAULT_FOOTPRINT_M",
+    "QC_COLUMNS",
+    "QC_STATUSES",
+    "QCSettings",
+    "SurveyQC",
+    "read_qc_settings",
+    "survey_qc",
 ]

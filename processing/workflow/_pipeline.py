@@ -16,12 +16,14 @@ import pandas as pd
 from .._progress import as_progress
 from .._validation import check_grid_area, check_process_options, emi_gates
 from ..anomalies import (
+    DEFAULT_FOOTPRINT_M,
     AnomalySettings,
     fit_anomalies,
     fits_table,
     grid_channel,
     levelled_readings,
     refit_gates,
+    survey_qc,
 )
 from ._fit_lag import FIT_REFINEMENTS, fitted_channel, refine_lag_on_fits
 from ._latency import correct_with_latency
@@ -52,6 +54,8 @@ _CORRECTION_OPTIONS = (
     "track_width",
     "sensor_offsets",
 )
+# process_survey's arguments that are AnomalySettings fields
+_TUNED = ("spacing", "fit_radius", "max_extra", "n_sigma", "residual_rounds", "sweeps")
 
 
 @dataclass(eq=False)
@@ -75,6 +79,8 @@ class ProcessResult:
         ``"none"``) and ``latency_reason``; each channel's sensor offset as
         ``sensor_offsets`` (``{channel: {"forward": m, "left": m}}``) and
         ``sensor_heading_source``.
+    qc : processing.anomalies.SurveyQC or None
+        The field QC of the corrected survey (:func:`processing.anomalies.survey_qc`).
     """
 
     survey: object
@@ -83,6 +89,28 @@ class ProcessResult:
     anomalies: pd.DataFrame = field(default_factory=pd.DataFrame)
     fits: pd.DataFrame = field(default_factory=pd.DataFrame)
     parameters: dict = field(default_factory=dict)
+    qc: object = None
+
+
+def field_qc(survey, correction, sensors, settings=None, footprint=DEFAULT_FOOTPRINT_M):
+    """The field QC of a run: :func:`processing.anomalies.survey_qc` on its channels.
+
+    ``sensors`` holds :func:`process_survey`'s channel arguments (after :func:`_gated`):
+    the EMI channel, or every time gate, in mV and the magnetic channel in nT have their
+    noise measured as the run measures it. ``footprint`` (m) is the line-spacing threshold.
+    """
+    emi = sensors.get("emi_gates") or [sensors.get("emi_channel")]
+    channels = {c: "mV" for c in emi if c is not None}
+    if sensors.get("mag_channel") is not None:
+        channels[sensors["mag_channel"]] = "nT"
+    return survey_qc(survey, correction, channels=channels, footprint=footprint, settings=settings)
+
+
+def _run_parameters(correction, sensors, tuned, latency, used):
+    """The run's parameters: method, channels, settings, latency and the position errors."""
+    parameters = {"method": correction.method, **sensors, **tuned, **latency}
+    parameters.update({f"{k}_position_error": used.position_error(k) for k in ("emi", "mag")})
+    return parameters
 
 
 def _fit_channels(survey, correction, sensors, settings, report, span=(0.2, 1.0)):
@@ -221,6 +249,7 @@ def process_survey(
     track_width=None,
     sensor_offsets=None,
     gate_times=None,
+    qc_settings=None,
 ):
     """Correct a survey, then level, grid, pick and fit each channel with dipoles.
 
@@ -241,8 +270,9 @@ def process_survey(
         Correction, mast, latency, wheel distances (:func:`processing.correct`); no lag
         given: estimated (:func:`processing.positioning.estimate_lag`), else none and why,
         refined on the fitted dipoles (:mod:`processing.workflow._fit_lag`).
-    sensor_offsets, gate_times : dict, sequence of float, optional
-        ``{channel: (forward, left)}``: a sensor's offset (m) from the ground point; gate times.
+    sensor_offsets, gate_times, qc_settings : dict, sequence of float, QCSettings, optional
+        ``{channel: (forward, left)}``: a sensor's offset (m) from the ground point; gate times;
+        the field-QC thresholds (:func:`field_qc`, ``ProcessResult.qc``; None: the defaults).
     spacing, fit_radius, max_extra, n_sigma, residual_rounds, sweeps
         The :class:`processing.anomalies.AnomalySettings` fields of those names.
     progress : None, bool or callable
@@ -261,9 +291,7 @@ def process_survey(
     sensors = {k: v for k, v in locals().items() if k in _SENSOR_OPTIONS}  # as given, in order
     mast = {k: v for k, v in locals().items() if k in _CORRECTION_OPTIONS}
     sensors = _gated(survey, sensors, spacing=spacing, method=method, mast=mast)
-    tuned = dict(spacing=spacing, fit_radius=fit_radius, max_extra=max_extra, n_sigma=n_sigma)
-    tuned.update(residual_rounds=residual_rounds, sweeps=sweeps)
-    settings = AnomalySettings(**tuned)
+    settings = AnomalySettings(**(tuned := {k: v for k, v in locals().items() if k in _TUNED}))
     report(0.0, "correcting positions")
     correction, latency = correct_with_latency(survey, method, _CHANNELS(sensors), **mast)
     # the correction may straighten one noisy pass into a line: no grid then either
@@ -272,7 +300,7 @@ def process_survey(
     correction, latency, fitted = _fit_and_refine(survey, correction, latency, *steps)
     grids, picks, rows, used, _ = fitted
     report(1.0, "done")
-    anomalies = pd.concat(picks, ignore_index=True) if picks else pd.DataFrame()
-    parameters = {"method": correction.method, **sensors, **tuned, **latency}
-    parameters.update({f"{k}_position_error": used.position_error(k) for k in ("emi", "mag")})
-    return ProcessResult(survey, correction, grids, anomalies, fits_table(rows), parameters)
+    parameters = _run_parameters(correction, sensors, tuned, latency, used)
+    qc = field_qc(survey, correction, sensors, qc_settings)
+    picked = pd.concat(picks, ignore_index=True) if picks else pd.DataFrame()
+    return ProcessResult(survey, correction, grids, picked, fits_table(rows), parameters, qc)
