@@ -26,6 +26,7 @@ from ._cli_inputs import (
     number_or_text,
     read_input,
 )
+from ._cli_qc import add_qc_option, qc_settings_from, qc_summary
 from ._validation import (
     check_correct_options,
     check_layer_columns,
@@ -319,6 +320,11 @@ def _cmd_process(args):
                 "not to a campaign",
                 fix="process the two-sensor file on its own with --sensor-separation",
             )
+        if args.qc_settings is not None:
+            raise SurveyError(
+                "--qc-settings applies to one survey file, not to a campaign",
+                fix="process the survey on its own; a campaign's surveys get the default QC",
+            )
         return _cmd_campaign(args)
     # several EMI gates: the first is gridded (the others are fitted)
     first = emi_gates(args.emi_channel, args.gate_times)[0][:1]
@@ -327,6 +333,7 @@ def _cmd_process(args):
     check_geopackage_output(args.out, channels, overwrite=args.overwrite)
     source = args.survey[0]
     _check_new_output(args.out, args.overwrite, source, *([args.positions] * bool(args.positions)))
+    qc_settings = qc_settings_from(args)  # a bad settings file stops the run before any work
     survey, placed = read_input(args, source)
     gradient = apply_sensor_separation(survey, separation)
     check_layer_columns(survey, FIXES_COLUMNS)
@@ -335,7 +342,9 @@ def _cmd_process(args):
         options["lag"] = 0.0
     # checked here too, so that a bad option is refused before the progress bar is drawn
     check_process_options(survey, **options)
-    result = process_survey(survey, **options, progress=_progress_printer())
+    result = process_survey(
+        survey, **options, qc_settings=qc_settings, progress=_progress_printer()
+    )
     result.parameters.update(placed)
     for params in (result.parameters, result.correction.parameters):
         lag_applied_in_matching(params, args.lag if placed else None)
@@ -348,12 +357,17 @@ def _cmd_process(args):
         anomalies=result.anomalies,
         overwrite=args.overwrite,
         parameters={"command": "process", **result.parameters, **gradient},
+        qc=result.qc,
     )
     print(
         f"{survey.source}: {len(survey)} rows, corrected with {result.correction.method}; "
         f"{_roles_and_tilt(survey, result.correction)}{_latency_text(result.correction)}; "
         f"{len(result.anomalies)} anomalies, {len(result.fits)} dipole fits; wrote {out}"
     )
+    summary, failures = qc_summary(result.qc)  # a QC fail is no error: the exit status stays 0
+    print(summary)
+    for line in failures:
+        print(line, file=sys.stderr)
     return 0
 
 
@@ -565,6 +579,7 @@ def build_parser():
     add_positions_option(p)
     _sensor_offset_option(p)
     add_sensor_separation_option(p)
+    add_qc_option(p)
     _column_options(p)
     _layer_option(p)
     p.add_argument(

@@ -344,8 +344,9 @@ def survey_qc(
     >>> from processing.simulation import realistic_survey
     >>> s = realistic_survey(seed=1).to_survey()
     >>> qc = survey_qc(s, correct(s, "smoother"))
-    >>> qc.table.set_index("check").loc["along-track spacing median", ["value", "status"]].tolist()
-    [0.05, 'pass']
+    >>> row = qc.table.set_index("check").loc["along-track spacing median"]
+    >>> round(float(row["value"]), 3), row["unit"], row["status"]
+    (0.05, 'm', 'pass')
     """
     settings = QCSettings() if settings is None else settings
     if not isinstance(settings, QCSettings):

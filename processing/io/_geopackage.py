@@ -64,6 +64,7 @@ def write_geopackage(
     parameters=None,
     overwrite=False,
     cog=True,
+    qc=None,
 ):
     """Write a survey, its correction, grids and fits to one GeoPackage for QGIS.
 
@@ -91,6 +92,10 @@ def write_geopackage(
         Replace an existing output (and its grid sidecars).
     cog : bool
         Also write each grid as ``<stem>_<grid table>.tif`` with a ``.qml`` beside.
+    qc : processing.anomalies.SurveyQC or dict, optional
+        The field QC (:func:`processing.anomalies.survey_qc`), recorded as the metadata
+        record ``qc`` (JSON, :meth:`~processing.anomalies.SurveyQC.record`) beside
+        ``parameters``.
 
     Returns
     -------
@@ -135,6 +140,8 @@ def write_geopackage(
         "column_mapping": json.dumps(mapping),
         "crs": survey.crs.to_string(),
     }
+    if qc is not None:
+        provenance["qc"] = json.dumps(qc.record() if hasattr(qc, "record") else qc, default=str)
     vectors = {
         "track_raw": track_layer(survey, survey.easting, survey.northing, crs),
         "track_corrected": track_layer(survey, correction.easting, correction.northing, crs),
@@ -174,7 +181,7 @@ class GeoPackageContents:
     fits, anomalies : pandas.DataFrame
         The ``dipole_fits`` and ``anomalies`` layers without geometry.
     metadata : dict
-        The provenance written (parameters decoded from JSON).
+        The provenance written (``parameters`` and, when written, ``qc`` decoded from JSON).
     """
 
     survey: object
@@ -231,6 +238,8 @@ def read_geopackage(path):
     mapping = json.loads(meta.get("column_mapping", "{}"))
     params = json.loads(meta.get("parameters", "{}"))
     meta["parameters"] = params
+    if "qc" in meta:
+        meta["qc"] = json.loads(meta["qc"])
     fixes = pyogrio.read_dataframe(path, layer="fixes", read_geometry=False)
     table = pd.DataFrame(index=fixes.index)
     for source_name, layer_name in mapping.items():

@@ -113,7 +113,7 @@ def write_provenance(path, entries):
                 PROVENANCE_TABLE,
                 "cartgps: provenance of the export as (key, value) text rows: "
                 "cartgps_version, parameters (JSON), input_path, input_sha256, input_format, "
-                "column_mapping (JSON), crs",
+                "column_mapping (JSON), crs, qc (JSON: the field QC figures)",
             ),
         )
 

@@ -111,19 +111,23 @@ def run_survey_task(task):
         channels = options.get("emi_channel") or options.get("mag_channel")
         if channels:
             result = process_survey(survey, **options)
-            correction, grids, fits, anomalies = (
+            correction, grids, fits, anomalies, qc = (
                 result.correction,
                 result.grids,
                 result.fits,
                 result.anomalies,
+                result.qc,
             )
         else:
             from ..positioning import correct
 
             keep = ("method", "antenna_height", "antenna_offset", "lag", "lag_distance")
             keep += ("wheelbase", "track_width")
+            from ..anomalies import survey_qc
+
             correction = correct(survey, **{k: v for k, v in options.items() if k in keep})
             grids, fits, anomalies = {}, None, None
+            qc = survey_qc(survey, correction)
         write_geopackage(
             task.out,
             survey,
@@ -133,6 +137,7 @@ def run_survey_task(task):
             anomalies=anomalies,
             overwrite=task.overwrite,
             parameters={"command": "process", **options},
+            qc=qc,
         )
     except OutputLocationError:
         raise  # a full or read-only disk stops every survey, not this one: stop the campaign
@@ -155,6 +160,7 @@ def run_survey_task(task):
         n_anomalies=0 if anomalies is None else len(anomalies),
         n_fits=0 if fits is None else len(fits),
         footprint=_footprint(east[ok], north[ok]),
+        qc_failed=", ".join(qc.failed["check"]),
     )
     return row
 
