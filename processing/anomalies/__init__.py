@@ -27,6 +27,7 @@ from ._grouping import group_labels, join_picks, link_picks, pick_anomalies
 from ._levels import levelled_readings, remove_level
 from ._qc import DEFAULT_FOOTPRINT_M, QC_COLUMNS, QC_STATUSES, SurveyQC, survey_qc
 from ._qc_settings import QCSettings, read_qc_settings
+from ._qc_tracks import along_track_steps, long_passes, neighbour_distances, survey_passes
 from ._selection import dedupe, keep_strong
 from ._settings import AnomalySettings
 from ._targets import (
@@ -86,4 +87,8 @@ __all__ = [
     "SurveyQC",
     "read_qc_settings",
     "survey_qc",
+    "along_track_steps",
+    "long_passes",
+    "neighbour_distances",
+    "survey_passes",
 ]

@@ -20,7 +20,7 @@ from ..errors import ValueRangeError
 from ..positioning import FIX_TYPES
 from ._levels import levelled_readings
 from ._qc_settings import QCSettings
-from ._qc_tracks import along_track_steps, neighbour_distances, survey_passes
+from ._qc_tracks import along_track_steps, long_passes, neighbour_distances, survey_passes
 
 __all__ = ["DEFAULT_FOOTPRINT_M", "QC_COLUMNS", "QC_STATUSES", "SurveyQC", "survey_qc"]
 
@@ -134,16 +134,18 @@ def _spread(check, values, unit, threshold, reason, note=""):
 def _along_track(spacing, duration, settings, time_reason):
     """Along-track spacing (median, p95, share over) and speed rows."""
     limit = settings.max_sample_spacing_m
-    rows = _spread("along-track spacing", spacing, "m", limit, "no pass has two readings")
+    empty = "no pass has two readings (the decoded turns, line changes and gaps leave none)"
+    rows = _spread("along-track spacing", spacing, "m", limit, empty)
     share = float(np.mean(spacing > limit)) if spacing.size else None
-    note = f"share of along-track steps over {limit:g} m"
+    note = f"share of along-track steps over {limit:g} m" if spacing.size else empty
     rows.append(
         _row(
             "along-track share over",
             share,
             "share",
             settings.max_share_over_spacing,
-            note=note if spacing.size else "no pass has two readings",
+            source="measured" if spacing.size else "none",
+            note=note,
         )
     )
     if duration is None:
@@ -157,13 +159,14 @@ def _along_track(spacing, duration, settings, time_reason):
     return rows
 
 
-def _line_spacing(distances, footprint_m, search_m, passes):
+def _line_spacing(distances, footprint_m, settings, passes):
     """Line-spacing rows: median and p95 of the distances to the neighbouring passes."""
-    n_passes = int(passes.max()) + 1 if (passes >= 0).any() else 0
+    n_passes = len(np.unique(passes[passes >= 0]))
     reason = (
-        "fewer than two passes (no line labels or decoded turns split the track)"
+        f"fewer than two passes of {settings.min_pass_m:g} m or more (no line labels or "
+        "decoded turns split the track)"
         if n_passes < 2
-        else f"no pass has a neighbour within {search_m:g} m"
+        else f"no pass has a neighbour within {settings.pass_search_m:g} m"
     )
     note = f"distance to the nearest fix of the neighbouring pass, {n_passes} passes"
     return _spread("line spacing", distances.ravel(), "m", footprint_m, reason, note)
@@ -285,7 +288,7 @@ def _noise(survey, correction, channels, noise, settings):
     """One row per channel: the instrument noise as ``process`` measures it."""
     rows = []
     measured = dict(noise or {})
-    for channel, unit in channels.items():
+    for channel, unit in {**dict.fromkeys(measured, ""), **channels}.items():
         source = "process" if channel in measured else "measured"
         if channel not in measured:
             measured[channel] = levelled_readings(
@@ -328,7 +331,7 @@ def survey_qc(
     noise : dict of str to float, optional
         The noise ``process`` measured per channel (the data's unit); a channel of
         ``channels`` not in it is measured here as ``process`` does
-        (:func:`processing.anomalies.levelled_readings`).
+        (:func:`processing.anomalies.levelled_readings`); one only here has no unit.
     footprint : float
         The sensor's swath width across track (m): the line-spacing threshold.
     settings : QCSettings, optional
@@ -378,8 +381,9 @@ def survey_qc(
     )
     spacing, duration = along_track_steps(east, north, passes, time)
     rows = _along_track(spacing, duration, settings, time_reason)
-    distances = neighbour_distances(east, north, passes, search_m=settings.pass_search_m)
-    rows.extend(_line_spacing(distances, footprint, settings.pass_search_m, passes))
+    lines = long_passes(east, north, passes, settings.min_pass_m)
+    distances = neighbour_distances(east, north, lines, search_m=settings.pass_search_m)
+    rows.extend(_line_spacing(distances, footprint, settings, lines))
     rows.extend(_quality(survey, settings))
     no_fix = float(np.mean(~(np.isfinite(east) & np.isfinite(north)))) if east.size else None
     rows.append(

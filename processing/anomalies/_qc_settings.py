@@ -57,6 +57,9 @@ class QCSettings:
     pass_search_m : float
         How far (m) from a fix another pass may lie and still be its neighbour for the line
         spacing; farther, that side of the pass is the survey's edge.
+    min_pass_m : float
+        Shortest pass (m along track) that counts for the line spacing: the few fixes between
+        a decoded turn and a line change are none.
     max_noise : dict of str to float
         Largest instrument noise per channel (the data's unit, mV or nT), for the channels
         that have an objective; a channel without one is reported, not judged.
@@ -80,6 +83,7 @@ Fix: give a share of the readings between 0 and 1 (e.g. 0.02).
     max_hdop: float = 4.0
     max_receiver_sigma_m: float = 0.10
     pass_search_m: float = 5.0
+    min_pass_m: float = 1.0
     max_noise: dict = field(default_factory=dict)
 
     def __post_init__(self):
@@ -123,6 +127,7 @@ _RULES = (
     ("max_hdop", None, "give the HDOP (e.g. 4)"),
     ("max_receiver_sigma_m", None, "give the sigma in metres per axis (e.g. 0.10)"),
     ("pass_search_m", None, "give the distance in metres (e.g. 5)"),
+    ("min_pass_m", None, "give the length in metres (e.g. 1)"),
 )
 
 

@@ -15,7 +15,7 @@ import numpy as np
 import pandas as pd
 from scipy.spatial import cKDTree
 
-__all__ = ["along_track_steps", "neighbour_distances", "survey_passes"]
+__all__ = ["along_track_steps", "long_passes", "neighbour_distances", "survey_passes"]
 
 #: A time step more than this many median steps is a logging gap (as for re-timing).
 GAP_FACTOR = 5.0
@@ -137,6 +137,28 @@ def along_track_steps(easting, northing, passes, time=None):
         return spacing, None
     t = np.asarray(time, float)
     return spacing, t[b] - t[a]
+
+
+def long_passes(easting, northing, passes, min_length_m):
+    """``passes`` with the passes shorter than ``min_length_m`` (m along track) set to -1.
+
+    The few fixes left between a decoded turn and the line change, or a stop's jitter,
+    are no pass to measure a line spacing from or to.
+
+    Examples
+    --------
+    >>> long_passes([0.0, 0.5, 1.5, 0.0, 0.2], [0.0] * 5, [0, 0, 0, 1, 1], 1.0).tolist()
+    [0, 0, 0, -1, -1]
+    """
+    passes = np.asarray(passes).copy()
+    spacing, _ = along_track_steps(easting, northing, passes)
+    rows = np.flatnonzero(passes >= 0)
+    rows = rows[np.argsort(passes[rows], kind="stable")]
+    same = passes[rows][1:] == passes[rows][:-1]
+    length = pd.Series(spacing).groupby(passes[rows][1:][same]).sum()
+    short = ~np.isin(passes, length.index[length >= min_length_m].to_numpy())
+    passes[short] = -1
+    return passes
 
 
 def _directions(east, north, span):
