@@ -26,6 +26,7 @@ __all__ = [
     "lag_misfit_figure",
     "decay_figure",
     "strongest_decays",
+    "spacing_figure",
 ]
 
 #: Colour of each motion kind (and of rows without a fix).
@@ -585,4 +586,32 @@ def decay_figure(fits, gates, times, *, count=4):
     ax.set_title("decay across the time gates")
     if len(chosen):
         ax.legend(fontsize="small")
+    return fig
+
+
+def spacing_figure(spacing, threshold, *, share=None):
+    """Histogram of the along-track spacing (m) with the QC threshold as a line.
+
+    Parameters
+    ----------
+    spacing : array_like
+        Along-track steps (m): :attr:`processing.anomalies.SurveyQC.spacing`.
+    threshold : float
+        The spacing objective (m), ``QCSettings.max_sample_spacing_m``.
+    share : float, optional
+        The share of steps over it, for the title.
+    """
+    fig, axes = _figure(6.5, 3.6)
+    ax = axes[0, 0]
+    spacing = np.asarray(spacing, float)
+    spacing = spacing[np.isfinite(spacing)]
+    if spacing.size:
+        top = max(float(np.quantile(spacing, 0.995)), 1.5 * threshold)
+        ax.hist(np.clip(spacing, 0, top), bins=60, range=(0, top), color="#1f77b4")
+    ax.axvline(threshold, color="#d62728", lw=1.5, label=f"objective {threshold:g} m")
+    ax.set_xlabel("along-track spacing between readings (m)")
+    ax.set_ylabel("steps")
+    over = "" if share is None else f": {100 * share:.1f} % over {threshold:g} m"
+    ax.set_title(f"Along-track spacing{over}")
+    ax.legend()
     return fig

@@ -6,6 +6,7 @@ from .export import ExportModel
 from .filters import FiltersModel
 from .gridding import GriddingModel
 from .loader import LoaderModel
+from .qc import QCModel
 from .segmentation import SegmentationModel
 from .workbench import PANELS, WorkbenchModel
 
@@ -17,6 +18,7 @@ __all__ = [
     "GriddingModel",
     "LoaderModel",
     "PanelModel",
+    "QCModel",
     "SegmentationModel",
     "WorkbenchModel",
     "WorkbenchState",

@@ -10,12 +10,13 @@ from .export import ExportModel
 from .filters import FiltersModel
 from .gridding import GriddingModel
 from .loader import LoaderModel
+from .qc import QCModel
 from .segmentation import SegmentationModel
 
 __all__ = ["WorkbenchModel", "PANELS"]
 
 #: Panel names, in processing order (the Workbench's tabs).
-PANELS = ("loader", "segmentation", "filters", "gridding", "dipoles", "export")
+PANELS = ("loader", "segmentation", "filters", "gridding", "dipoles", "export", "qc")
 
 _MODELS = {
     "loader": LoaderModel,
@@ -24,11 +25,12 @@ _MODELS = {
     "gridding": GriddingModel,
     "dipoles": DipolesModel,
     "export": ExportModel,
+    "qc": QCModel,
 }
 
 
 class WorkbenchModel:
-    """The six panel models on one :class:`WorkbenchState`, headless.
+    """The panel models on one :class:`WorkbenchState`, headless.
 
     A step that needs an earlier result makes it with the earlier panel's
     settings: gridding applies the filters panel's method when there is no

@@ -1,6 +1,7 @@
 """Panel views (ipywidgets): each only links widgets to its model's traits and draws figures."""
 
 from .panels import DipolesView, ExportView, FiltersView, GriddingView, LoaderView, SegmentationView
+from .qc import QCView
 from .workbench import TITLES, Workbench
 
 __all__ = [
@@ -10,6 +11,7 @@ __all__ = [
     "FiltersView",
     "GriddingView",
     "LoaderView",
+    "QCView",
     "SegmentationView",
     "Workbench",
 ]

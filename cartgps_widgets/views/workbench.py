@@ -1,4 +1,4 @@
-"""The Workbench: the six panels in tabs over one shared state."""
+"""The Workbench: the panels in tabs over one shared state."""
 
 from __future__ import annotations
 
@@ -13,6 +13,7 @@ from .panels import (
     LoaderView,
     SegmentationView,
 )
+from .qc import QCView
 
 __all__ = ["Workbench", "TITLES"]
 
@@ -24,6 +25,7 @@ TITLES = {
     "gridding": "4 Grid",
     "dipoles": "5 Dipoles",
     "export": "6 Export",
+    "qc": "7 QC",
 }
 
 _VIEWS = {
@@ -33,6 +35,7 @@ _VIEWS = {
     "gridding": GriddingView,
     "dipoles": DipolesView,
     "export": ExportView,
+    "qc": QCView,
 }
 
 
@@ -50,7 +53,7 @@ class Workbench:
 
     Attributes
     ----------
-    loader, segmentation, filters, gridding, dipoles, export : PanelView
+    loader, segmentation, filters, gridding, dipoles, export, qc : PanelView
         The panels; each has its ``model``.
     model : WorkbenchModel
         The headless models behind them.

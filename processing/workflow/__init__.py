@@ -8,7 +8,7 @@ from ._campaign import (
 )
 from ._herringbone import LatencyComparison, latency_comparison
 from ._latency import correct_with_latency, estimate_record, survey_lag_estimate
-from ._pipeline import ProcessResult, process_survey
+from ._pipeline import ProcessResult, field_qc, process_survey
 from ._report import (
     AUTO,
     REPORT_NOTEBOOK,
@@ -27,6 +27,7 @@ from ._tasks import (
 
 __all__ = [
     "ProcessResult",
+    "field_qc",
     "process_survey",
     "channel_positions",
     "LatencyComparison",

@@ -287,11 +287,12 @@ def process(survey, plan, *, progress=None):
     Returns
     -------
     processing.workflow.ProcessResult
-        ``parameters`` also holds ``antenna_height``, ``grid_only`` and ``notes``.
+        ``parameters`` also holds ``antenna_height``, ``grid_only`` and ``notes``; ``qc``
+        the field QC (:func:`processing.workflow.field_qc`), also without a channel.
     """
     from ..anomalies import grid, remove_level
     from ..positioning import correct
-    from ._pipeline import ProcessResult, process_survey
+    from ._pipeline import ProcessResult, field_qc, process_survey
 
     arguments = plan.process_arguments()
     if plan.emi_channel is not None or plan.mag_channel is not None:
@@ -307,7 +308,10 @@ def process(survey, plan, *, progress=None):
         parameters = {**arguments, "method": correction.method}
         for name in ("antenna_height", "lag", "lag_distance"):
             parameters.pop(name)
-        result = ProcessResult(survey, correction, {}, pd.DataFrame(), pd.DataFrame(), parameters)
+        qc = field_qc(survey, correction, {})  # the positions' QC, with no channel to measure
+        result = ProcessResult(
+            survey, correction, {}, pd.DataFrame(), pd.DataFrame(), parameters, qc
+        )
     east, north = result.correction.easting, result.correction.northing
     grids = dict(result.grids)
     for channel in plan.grid_only:
