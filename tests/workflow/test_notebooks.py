@@ -74,6 +74,11 @@ def test_survey_report(tmp_path):
     assert len(pngs) >= 3 and {"tracks.png", "segmentation.png", "grid_EM61.png"} <= set(pngs)
     assert (out / "realistic_survey.gpkg").is_file()
     summary = json.loads((out / "summary.json").read_text())
+    # the field QC: a figure, the table in the summary and the GeoPackage's qc record
+    assert "qc_spacing.png" in pngs
+    figures = {f["check"]: f for f in summary["qc"]["figures"]}
+    assert figures["along-track spacing median"]["status"] == "pass"
+    assert figures["mast height"]["value"] == 1.2 and figures["noise EM61"]["unit"] == "mV"
     assert summary["parameters"]["spacing"] == 0.2 and summary["parameters"]["mag_channel"] is None
     assert summary["parameters"]["antenna_height_source"] == "given"  # a given mast height
     # the sensor offsets used (none given: the EMI sensor at the ground point)

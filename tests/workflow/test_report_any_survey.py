@@ -171,9 +171,12 @@ def test_report_minimum_parameters_without_channels(tmp_path):
     assert html.is_file() and not _errors(out / "survey_report.ipynb")
     summary = json.loads((out / "summary.json").read_text())
     assert summary["fits"] == [] and summary["anomalies"] == 0
-    assert set(summary["files"]["figures"]) == {"tracks.png", "segmentation.png"}
+    # the positions' field QC is drawn and recorded even without a channel
+    assert set(summary["files"]["figures"]) == {"tracks.png", "segmentation.png", "qc_spacing.png"}
     assert summary["segments"]  # the motion is reported
     back = processing.io.read_geopackage(out / "positions_only.gpkg")
+    assert back.metadata["qc"] == summary["qc"]
+    assert "Field QC" in html.read_text()
     assert len(back.correction.easting) == len(pd.read_csv(survey))
     assert "positions and motion only" in html.read_text()
 
