@@ -19,6 +19,7 @@ import argparse
 import sys
 from pathlib import Path
 
+from ._cli_coverage import add_coverage_options, coverage_options, coverage_text
 from ._cli_inputs import (
     add_positions_option,
     add_sensor_separation_option,
@@ -312,6 +313,7 @@ def _cmd_process(args):
             fix="process each sensor file with its own GNSS log",
         )
     separation = check_sensor_separation(args.sensor_separation)
+    swept = coverage_options(args, single and not args.scheduler)
     if not single or args.scheduler:
         if separation is not None:
             raise ValueRangeError(
@@ -335,7 +337,7 @@ def _cmd_process(args):
         options["lag"] = 0.0
     # checked here too, so that a bad option is refused before the progress bar is drawn
     check_process_options(survey, **options)
-    result = process_survey(survey, **options, progress=_progress_printer())
+    result = process_survey(survey, **options, **swept, progress=_progress_printer())
     result.parameters.update(placed)
     for params in (result.parameters, result.correction.parameters):
         lag_applied_in_matching(params, args.lag if placed else None)
@@ -348,11 +350,13 @@ def _cmd_process(args):
         anomalies=result.anomalies,
         overwrite=args.overwrite,
         parameters={"command": "process", **result.parameters, **gradient},
+        coverage_gaps=result.coverage.gaps,
     )
     print(
         f"{survey.source}: {len(survey)} rows, corrected with {result.correction.method}; "
         f"{_roles_and_tilt(survey, result.correction)}{_latency_text(result.correction)}; "
-        f"{len(result.anomalies)} anomalies, {len(result.fits)} dipole fits; wrote {out}"
+        f"{len(result.anomalies)} anomalies, {len(result.fits)} dipole fits; "
+        f"{coverage_text(result.parameters)}; wrote {out}"
     )
     return 0
 
@@ -565,6 +569,7 @@ def build_parser():
     add_positions_option(p)
     _sensor_offset_option(p)
     add_sensor_separation_option(p)
+    add_coverage_options(p)
     _column_options(p)
     _layer_option(p)
     p.add_argument(

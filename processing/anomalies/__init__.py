@@ -1,4 +1,4 @@
-"""Gridding, picking, levels, grouping, data weights, backfitting, selection and the fits.
+"""Gridding, picking, levels, grouping, data weights, backfitting, selection, the fits and coverage.
 
 :func:`fit_anomalies` is the one anomaly-fitting path (``cartgps process``, the report and
 the dipoles panel); :class:`AnomalySettings` holds its tuned values. Conventions (axes,
@@ -12,6 +12,16 @@ from ._channels import (
     NOT_MAG_WORDS,
     SensorChannels,
     guess_channels,
+)
+from ._coverage import (
+    DEFAULT_FOOTPRINT,
+    FOOTPRINTS,
+    HULL_SPACINGS,
+    Coverage,
+    default_footprint,
+    survey_coverage,
+    swath,
+    track_hull,
 )
 from ._fitting import AnomalyFits, fit_anomalies, fits_table, refit_close
 from ._gate_fits import refit_gates
@@ -77,4 +87,12 @@ __all__ = [
     "fit_anomalies",
     "fits_table",
     "refit_gates",
+    "Coverage",
+    "DEFAULT_FOOTPRINT",
+    "FOOTPRINTS",
+    "HULL_SPACINGS",
+    "default_footprint",
+    "survey_coverage",
+    "swath",
+    "track_hull",
 ]

@@ -1,6 +1,7 @@
 """Reading surveys (text, NMEA, Geonics, magnetometers); writing GeoPackages, rasters, styles."""
 
 from ..crs import LOCAL_CRS_WKT, project_lonlat, utm_crs_for
+from ._boundary import read_boundary
 from ._columns import ALIASES, normalise_column_name
 from ._geonics import MAX_INTERP_GAP_S, MAX_NEAREST_S, read_geonics
 from ._geopackage import GeoPackageContents, read_geopackage, write_geopackage
@@ -38,6 +39,7 @@ from ._readers import FORMATS, read_survey
 
 __all__ = [
     "read_survey",
+    "read_boundary",
     "FORMATS",
     "ALIASES",
     "normalise_column_name",

@@ -35,6 +35,7 @@ from ._layers import (
     VECTOR_LAYERS,
     fixes_frame,
     points_layer,
+    polygons_layer,
     segments_layer,
     track_layer,
     write_fixes,
@@ -64,6 +65,7 @@ def write_geopackage(
     parameters=None,
     overwrite=False,
     cog=True,
+    coverage_gaps=None,
 ):
     """Write a survey, its correction, grids and fits to one GeoPackage for QGIS.
 
@@ -91,6 +93,9 @@ def write_geopackage(
         Replace an existing output (and its grid sidecars).
     cog : bool
         Also write each grid as ``<stem>_<grid table>.tif`` with a ``.qml`` beside.
+    coverage_gaps : pandas.DataFrame, optional
+        The gaps in coverage (:attr:`processing.anomalies.Coverage.gaps`, a shapely
+        ``geometry`` column): the ``coverage_gaps`` polygon layer, styled hatched.
 
     Returns
     -------
@@ -142,15 +147,19 @@ def write_geopackage(
         "anomalies": points_layer(anomalies, "easting", "northing", crs),
         "dipole_fits": points_layer(fits, "target_easting", "target_northing", crs),
     }
+    styled = VECTOR_LAYERS
+    if coverage_gaps is not None:
+        vectors["coverage_gaps"] = polygons_layer(coverage_gaps, crs)
+        styled = (*VECTOR_LAYERS, "coverage_gaps")
     # the GeoPackage first: placing it claims the output against a concurrent run
     outputs = [path, *(p for car in sidecars if cog for p in (car, car.with_suffix(".qml")))]
     with writing(outputs, overwrite=overwrite) as (tmp, *tmp_sidecars):
         write_fixes(tmp, frame, crs)
-        for name in VECTOR_LAYERS[1:]:
+        for name in styled[1:]:
             write_vector(tmp, name, vectors[name])
         for g in grid_list:
             write_grid(tmp, g)
-        write_styles(tmp, VECTOR_LAYERS)
+        write_styles(tmp, styled)
         write_provenance(tmp, provenance)
         if cog:  # each COG's .qml goes beside it, under the partial name that follows it
             for g, car in zip(grid_list, tmp_sidecars[::2], strict=True):

@@ -19,6 +19,7 @@ __all__ = [
     "fixes_frame",
     "fixes_table",
     "points_layer",
+    "polygons_layer",
     "segments_layer",
     "track_layer",
     "write_fixes",
@@ -322,6 +323,16 @@ def points_layer(table, east_col, north_col, crs):
     return geopandas.GeoDataFrame(table, geometry=geoms, crs=crs)
 
 
+def polygons_layer(table, crs):
+    """A polygon layer of a table whose ``geometry`` column holds shapely polygons."""
+    import geopandas
+
+    table = pd.DataFrame() if table is None else table.reset_index(drop=True)
+    geoms = table["geometry"].to_list() if "geometry" in table else []
+    attributes = table.drop(columns="geometry", errors="ignore")
+    return geopandas.GeoDataFrame(attributes, geometry=geoms, crs=crs)
+
+
 def write_vector(path, name, layer, metadata=None):
     import pyogrio
 
@@ -329,6 +340,7 @@ def write_vector(path, name, layer, metadata=None):
         "fixes": "Point",
         "anomalies": "Point",
         "dipole_fits": "Point",
+        "coverage_gaps": "Polygon",
         "segments": "LineString",
         "track_raw": "MultiLineString",
         "track_corrected": "MultiLineString",

@@ -2,7 +2,10 @@
 
 :func:`process_survey` is what ``cartgps process``, the report notebook and the
 panels all run; it holds no science of its own, only the order of the steps, which
-live in :mod:`processing.positioning` and :mod:`processing.anomalies`.
+live in :mod:`processing.positioning` and :mod:`processing.anomalies`. Per channel:
+:func:`processing.anomalies.levelled_readings`, ``grid_channel``, ``fit_anomalies`` (README,
+"How process fits anomalies"), as the panels call them; then the coverage
+(:mod:`processing.workflow._coverage_step`).
 """
 
 from __future__ import annotations
@@ -23,6 +26,7 @@ from ..anomalies import (
     levelled_readings,
     refit_gates,
 )
+from ._coverage_step import coverage_inputs, run_coverage
 from ._fit_lag import FIT_REFINEMENTS, fitted_channel, refine_lag_on_fits
 from ._latency import correct_with_latency
 from ._sensor_offsets import channel_positions
@@ -43,6 +47,8 @@ _SENSOR_OPTIONS = (
 )
 # the channels the correction's lag estimate may use: the first EMI gate and the magnetometer
 _CHANNELS = itemgetter("emi_channel", "mag_channel")
+# process_survey's arguments that are AnomalySettings fields
+_SETTINGS = ("spacing", "fit_radius", "max_extra", "n_sigma", "residual_rounds", "sweeps")
 _CORRECTION_OPTIONS = (
     "antenna_height",
     "antenna_offset",
@@ -74,7 +80,10 @@ class ProcessResult:
         ``latency_interval_s``, ``latency_source`` (``"given"``, ``"estimated"``,
         ``"none"``) and ``latency_reason``; each channel's sensor offset as
         ``sensor_offsets`` (``{channel: {"forward": m, "left": m}}``) and
-        ``sensor_heading_source``.
+        ``sensor_heading_source``; coverage as ``footprint_m``, ``footprint_source``,
+        ``coverage_fraction``, ``coverage_gap_count`` and the rest of its parameters.
+    coverage : processing.anomalies.Coverage or None
+        The swept area, the boundary and the gaps (:func:`processing.anomalies.survey_coverage`).
     """
 
     survey: object
@@ -83,6 +92,7 @@ class ProcessResult:
     anomalies: pd.DataFrame = field(default_factory=pd.DataFrame)
     fits: pd.DataFrame = field(default_factory=pd.DataFrame)
     parameters: dict = field(default_factory=dict)
+    coverage: object = None
 
 
 def _fit_channels(survey, correction, sensors, settings, report, span=(0.2, 1.0)):
@@ -221,11 +231,11 @@ def process_survey(
     track_width=None,
     sensor_offsets=None,
     gate_times=None,
+    footprint=None,
+    boundary=None,
+    min_gap_area=None,
 ):
-    """Correct a survey, then level, grid, pick and fit each channel with dipoles.
-
-    Per channel: :func:`processing.anomalies.levelled_readings`, ``grid_channel``,
-    ``fit_anomalies`` (README, "How process fits anomalies"); the panels call the same three.
+    """Correct a survey, then level, grid, pick and fit each channel, and map its coverage.
 
     Parameters
     ----------
@@ -233,18 +243,17 @@ def process_survey(
         As read by :func:`processing.read_survey`.
     emi_channel, mag_channel : str, optional
         EMI (mV; time gates ``"Ch1..Ch4"``, ``"Ch1,Ch2"``: :func:`_gated`), total-field (nT).
-    emi_height, mag_height : float
-        Sensor heights above the ground (m).
-    field_inclination, field_declination : float, optional
-        Earth's field direction (degrees), needed for a magnetic channel.
+    emi_height, mag_height, field_inclination, field_declination : float
+        Sensor heights above the ground (m); Earth's field (degrees), for a magnetic channel.
     method, antenna_height, antenna_offset, lag, lag_distance, wheelbase, track_width
-        Correction, mast, latency, wheel distances (:func:`processing.correct`); no lag
-        given: estimated (:func:`processing.positioning.estimate_lag`), else none and why,
-        refined on the fitted dipoles (:mod:`processing.workflow._fit_lag`).
+        Correction, mast, latency, wheels (:func:`processing.correct`); no lag: estimated
+        (:func:`processing.positioning.estimate_lag`), refined on the fits (``_fit_lag``).
     sensor_offsets, gate_times : dict, sequence of float, optional
         ``{channel: (forward, left)}``: a sensor's offset (m) from the ground point; gate times.
     spacing, fit_radius, max_extra, n_sigma, residual_rounds, sweeps
         The :class:`processing.anomalies.AnomalySettings` fields of those names.
+    footprint, boundary, min_gap_area : float, path, float, optional
+        Coverage: swath width (m; None: the instrument's), polygon file, smallest gap (m²).
     progress : None, bool or callable
         None silent, True a ``tqdm.auto`` bar, or ``progress(fraction, message)`` (conventions).
 
@@ -261,8 +270,8 @@ def process_survey(
     sensors = {k: v for k, v in locals().items() if k in _SENSOR_OPTIONS}  # as given, in order
     mast = {k: v for k, v in locals().items() if k in _CORRECTION_OPTIONS}
     sensors = _gated(survey, sensors, spacing=spacing, method=method, mast=mast)
-    tuned = dict(spacing=spacing, fit_radius=fit_radius, max_extra=max_extra, n_sigma=n_sigma)
-    tuned.update(residual_rounds=residual_rounds, sweeps=sweeps)
+    swept = coverage_inputs(survey, footprint, boundary, min_gap_area)
+    tuned = {k: v for k, v in locals().items() if k in _SETTINGS}
     settings = AnomalySettings(**tuned)
     report(0.0, "correcting positions")
     correction, latency = correct_with_latency(survey, method, _CHANNELS(sensors), **mast)
@@ -271,8 +280,9 @@ def process_survey(
     steps = (sensors, settings, report, method, mast, lag is None and lag_distance is None)
     correction, latency, fitted = _fit_and_refine(survey, correction, latency, *steps)
     grids, picks, rows, used, _ = fitted
+    cover = run_coverage(survey, correction, sensors, swept)
     report(1.0, "done")
     anomalies = pd.concat(picks, ignore_index=True) if picks else pd.DataFrame()
-    parameters = {"method": correction.method, **sensors, **tuned, **latency}
+    parameters = {"method": correction.method, **sensors, **tuned, **latency, **cover.parameters}
     parameters.update({f"{k}_position_error": used.position_error(k) for k in ("emi", "mag")})
-    return ProcessResult(survey, correction, grids, anomalies, fits_table(rows), parameters)
+    return ProcessResult(survey, correction, grids, anomalies, fits_table(rows), parameters, cover)

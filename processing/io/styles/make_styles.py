@@ -13,6 +13,7 @@ from qgis.core import (
     QgsApplication,
     QgsCategorizedSymbolRenderer,
     QgsColorRampShader,
+    QgsFillSymbol,
     QgsLineSymbol,
     QgsMarkerSymbol,
     QgsPalLayerSettings,
@@ -123,6 +124,19 @@ def main():
     fits.setLabeling(QgsVectorLayerSimpleLabeling(settings))
     fits.setLabelsEnabled(True)
     save(fits, "dipole_fits")
+
+    # the gaps in coverage: hatched, so the ground under them stays visible
+    gaps = QgsVectorLayer("Polygon?field=area_m2:double", "coverage_gaps", "memory")
+    sym = QgsFillSymbol.createSimple(
+        {
+            "color": "#D55E00",
+            "style": "b_diagonal",
+            "outline_color": "#D55E00",
+            "outline_width": "0.4",
+        }
+    )
+    gaps.setRenderer(QgsSingleSymbolRenderer(sym))
+    save(gaps, "coverage_gaps")
 
     save_grid_template()
     app.exitQgis()
