@@ -11,6 +11,7 @@ from __future__ import annotations
 
 from .._validation import check_positive
 from ..anomalies import default_footprint, survey_coverage
+from ..errors import ValueRangeError
 from ..io import read_boundary
 from ._sensor_offsets import channel_positions
 
@@ -41,7 +42,7 @@ def coverage_inputs(survey, footprint=None, boundary=None, min_gap_area=None):
     ------
     processing.errors.SurveyError
         A footprint or minimum area that is not a positive number; a boundary file that
-        cannot be read, holds no polygon or is in no known CRS.
+        cannot be read, holds no polygon, names no CRS or does not overlap the fixes.
     """
     if footprint is None:
         footprint, source, instrument = default_footprint(survey)
@@ -53,6 +54,8 @@ def coverage_inputs(survey, footprint=None, boundary=None, min_gap_area=None):
             "min_gap_area", min_gap_area, fix="pass e.g. --min-gap-area 0.25 (m²)"
         )
     polygon = None if boundary is None else read_boundary(boundary, survey.crs)
+    if polygon is not None:  # refused before any work: the raw fixes must reach it
+        _check_overlap(survey, polygon, footprint, boundary)
     return {
         "footprint": footprint,
         "boundary": polygon,
@@ -64,6 +67,22 @@ def coverage_inputs(survey, footprint=None, boundary=None, min_gap_area=None):
             "boundary_file": None if boundary is None else str(boundary),
         },
     }
+
+
+def _check_overlap(survey, polygon, footprint, path):
+    import numpy as np
+    import shapely
+
+    ok = survey.has_fix
+    fixes = shapely.multipoints(np.column_stack([survey.easting[ok], survey.northing[ok]]))
+    if not shapely.intersects(polygon, shapely.convex_hull(fixes).buffer(footprint)):
+        west, south, east, north = shapely.bounds(polygon)
+        raise ValueRangeError(
+            f"the boundary (easting {west:.1f} to {east:.1f} m, northing {south:.1f} to "
+            f"{north:.1f} m in the survey's CRS) does not overlap the survey's fixes",
+            path=path,
+            fix="give the polygon of this survey's site, in any CRS it names",
+        )
 
 
 def run_coverage(survey, correction, sensors, inputs):
