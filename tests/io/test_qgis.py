@@ -102,6 +102,12 @@ def test_opens_in_qgis_322_styled_without_warnings(processed, artifacts):
     assert layers["segments"]["renderer_attribute"] == "kind"
     assert layers["dipole_fits"]["labels"] is True
     assert layers["dipole_fits"]["features"] >= 2 and layers["segments"]["features"] > 6
+    # the coverage gaps: valid, in the survey CRS, hatched by their default style (the
+    # simulated detour around an obstacle leaves one)
+    gaps = layers["coverage_gaps"]
+    assert gaps["valid"] and gaps["crs"] == "EPSG:32616", gaps
+    assert "coverage_gaps" in gaps["db_styles"] and gaps["symbol_style"] == "b_diagonal"
+    assert gaps["features"] >= 1
     for table, info in report["rasters"].items():
         assert info["valid"] and info["crs"] == "EPSG:32616", table
         assert info["has_nodata"] and info["nodata"] == NODATA

@@ -49,6 +49,10 @@ for table, kind in contents:
             "renderer": renderer.type() if renderer else None,
             "renderer_attribute": getattr(renderer, "classAttribute", lambda: None)(),
             "labels": layer.labelsEnabled(),
+            # a single symbol's first layer: its fill style ("b_diagonal": hatched)
+            "symbol_style": renderer.symbol().symbolLayer(0).properties().get("style")
+            if renderer is not None and renderer.type() == "singleSymbol"
+            else None,
         }
         layers.append(layer)
     elif kind == "2d-gridded-coverage":
