@@ -91,7 +91,8 @@ def default_footprint(survey):
     >>> import pandas as pd
     >>> from processing import Survey
     >>> fx = pd.DataFrame({"easting": [0.0, 1.0], "northing": [0.0, 0.0], "has_fix": True})
-    >>> s = Survey(fx, table=pd.DataFrame({"Ch1": [1.0, 2.0]}), crs="EPSG:32616")
+    >>> gates = pd.DataFrame({"Ch1": [1.0, 2.0], "Ch2": [0.5, 1.0]})
+    >>> s = Survey(fx, table=gates, crs="EPSG:32616")
     >>> default_footprint(s)
     (1.0, 'instrument default', 'EM61-MK2 standard coil (1 m across track)')
     """
@@ -166,9 +167,12 @@ def swath(easting, northing, *, footprint, labels=()):
 
     Examples
     --------
-    >>> area = swath([0.0, 10.0, float("nan"), 0.0, 10.0], [0, 0, 0, 1, 1], footprint=0.5).area
-    >>> round(float(area), 6)  # two 10 m passes, not joined across the missing fix
+    >>> along = np.arange(0.0, 10.01, 0.1)
+    >>> east, north = np.r_[along, np.nan, along], np.r_[0 * along, 0.0, 0 * along + 1]
+    >>> round(float(swath(east, north, footprint=0.5).area), 6)  # not joined across the NaN
     10.0
+    >>> round(float(swath([0.0, 10.0], [0.0, 0.0], footprint=0.5).area), 6)  # a 10 m step
+    0.0
     """
     import shapely
 
