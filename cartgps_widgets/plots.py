@@ -586,3 +586,56 @@ def decay_figure(fits, gates, times, *, count=4):
     if len(chosen):
         ax.legend(fontsize="small")
     return fig
+
+
+def _draw_area(ax, geometry, origin, **style):
+    """Fill a shapely (multi)polygon, holes kept, shifted by ``origin`` (m)."""
+    import shapely
+    from matplotlib.patches import PathPatch
+    from matplotlib.path import Path
+
+    for part in shapely.get_parts(geometry):
+        if part.geom_type != "Polygon" or part.is_empty:
+            continue
+        rings = [part.exterior, *part.interiors]
+        path = Path.make_compound_path(
+            *(Path(np.asarray(r.coords) - origin, closed=True) for r in rings)
+        )
+        ax.add_patch(PathPatch(path, **style))
+
+
+def coverage_figure(coverage, *, title="Coverage"):
+    """The swept area, the survey boundary and the gaps (hatched), as the GeoPackage has them.
+
+    Parameters
+    ----------
+    coverage : processing.anomalies.Coverage
+        As :func:`processing.anomalies.survey_coverage` returns it (``ProcessResult.coverage``).
+    title : str
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
+    fig, axes = _figure(6.5, 5.5)
+    ax = axes[0, 0]
+    west, south, _, _ = coverage.boundary.bounds if not coverage.boundary.is_empty else (0, 0, 0, 0)
+    o = np.array([np.floor(west), np.floor(south)])
+    _draw_area(ax, coverage.boundary, o, facecolor="none", edgecolor="k", lw=1.0)
+    _draw_area(ax, coverage.covered, o, facecolor="#56B4E9", edgecolor="none", alpha=0.6)
+    for gap in coverage.gaps.geometry:
+        _draw_area(ax, gap, o, facecolor="none", edgecolor="#D55E00", hatch="////", lw=0.8)
+    ax.autoscale_view()
+    _label_axes(ax, o)
+    p = coverage.parameters
+    fraction = "" if coverage.fraction is None else f": {100 * coverage.fraction:.1f}% covered"
+    ax.set_title(f"{title}{fraction}, {len(coverage.gaps)} gaps ({p.get('footprint_m')} m swath)")
+    from matplotlib.patches import Patch
+
+    handles = [
+        Patch(facecolor="#56B4E9", alpha=0.6, label="swept"),
+        Patch(facecolor="none", edgecolor="k", label=f"boundary ({p.get('boundary_source')})"),
+        Patch(facecolor="none", edgecolor="#D55E00", hatch="////", label="gap"),
+    ]
+    ax.legend(handles=handles, loc="best", fontsize="small")
+    return fig

@@ -162,3 +162,20 @@ def test_a_real_em61_array_strip_runs_through_coverage(tmp_path):
         lengths.append(np.nansum(np.hypot(np.diff(e), np.diff(n))))
     assert 0.5 * sum(lengths) * footprint < cov.covered.area <= sum(lengths) * footprint * 1.01
     assert 0.0 < cov.fraction <= 1.0
+
+
+def test_the_coverage_figure_draws_swath_boundary_and_each_gap():
+    from cartgps_widgets.plots import coverage_figure, to_png
+
+    along = np.arange(0.0, 10.01, 0.05)
+    east = np.concatenate([along] * 3)
+    north = np.repeat([0.0, 0.5, 1.5], along.size)
+    cov = survey_coverage(east, north, footprint=0.5, labels=[np.repeat([1, 2, 4], along.size)])
+    fig = coverage_figure(cov)
+    ax = fig.axes[0]
+    # the boundary, each part of the swath (two: the passes either side of the gap), one
+    # hatched gap
+    assert len(ax.patches) == 1 + len(shapely.get_parts(cov.covered)) + 1 == 4
+    assert [p.get_hatch() for p in ax.patches].count("////") == 1
+    assert "75.0% covered, 1 gaps" in ax.get_title()
+    assert to_png(fig)[:4] == b"\x89PNG"

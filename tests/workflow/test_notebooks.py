@@ -7,6 +7,7 @@ from pathlib import Path
 import nbformat
 import pandas as pd
 import papermill
+import pyogrio
 import pytest
 from _helpers import KERNEL, ROOT, ensure_kernel
 
@@ -88,6 +89,12 @@ def test_survey_report(tmp_path):
     # the example's lag estimate is not significant: no herringbone figure, and why
     assert "No before/after herringbone: no lag was applied" in text
     assert "herringbone.png" not in pngs
+    # the coverage section: its figure, its parameters, the gaps layer in the GeoPackage
+    assert "coverage.png" in pngs and "Coverage and its gaps" in text
+    assert 0.5 < summary["parameters"]["coverage_fraction"] <= 1.0
+    assert summary["parameters"]["footprint_source"] == "instrument default"
+    layers = [name for name, _ in pyogrio.list_layers(out / "realistic_survey.gpkg")]
+    assert "coverage_gaps" in layers
 
 
 def test_run_report_rejects_bad_parameters(tmp_path):
