@@ -19,6 +19,7 @@ import argparse
 import sys
 from pathlib import Path
 
+from ._cli_coverage import add_coverage_options, coverage_options, coverage_text
 from ._cli_inputs import (
     add_positions_option,
     add_sensor_separation_option,
@@ -313,6 +314,7 @@ def _cmd_process(args):
             fix="process each sensor file with its own GNSS log",
         )
     separation = check_sensor_separation(args.sensor_separation)
+    swept = coverage_options(args, single and not args.scheduler)
     if not single or args.scheduler:
         if separation is not None:
             raise ValueRangeError(
@@ -343,7 +345,7 @@ def _cmd_process(args):
     # checked here too, so that a bad option is refused before the progress bar is drawn
     check_process_options(survey, **options)
     result = process_survey(
-        survey, **options, qc_settings=qc_settings, progress=_progress_printer()
+        survey, **options, **swept, qc_settings=qc_settings, progress=_progress_printer()
     )
     result.parameters.update(placed)
     for params in (result.parameters, result.correction.parameters):
@@ -358,11 +360,13 @@ def _cmd_process(args):
         overwrite=args.overwrite,
         parameters={"command": "process", **result.parameters, **gradient},
         qc=result.qc,
+        coverage_gaps=result.coverage.gaps,
     )
     print(
         f"{survey.source}: {len(survey)} rows, corrected with {result.correction.method}; "
         f"{_roles_and_tilt(survey, result.correction)}{_latency_text(result.correction)}; "
-        f"{len(result.anomalies)} anomalies, {len(result.fits)} dipole fits; wrote {out}"
+        f"{len(result.anomalies)} anomalies, {len(result.fits)} dipole fits; "
+        f"{coverage_text(result.parameters)}; wrote {out}"
     )
     summary, failures = qc_summary(result.qc)  # a QC fail is no error: the exit status stays 0
     print(summary)
@@ -580,6 +584,7 @@ def build_parser():
     _sensor_offset_option(p)
     add_sensor_separation_option(p)
     add_qc_option(p)
+    add_coverage_options(p)
     _column_options(p)
     _layer_option(p)
     p.add_argument(

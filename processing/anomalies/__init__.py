@@ -1,4 +1,4 @@
-"""Gridding, picking, levels, grouping, data weights, backfitting, selection, the fits and QC.
+"""Gridding, picking, levels, grouping, weights, backfitting, selection, fits, QC and coverage.
 
 :func:`fit_anomalies` is the one anomaly-fitting path (``cartgps process``, the report and
 the dipoles panel); :class:`AnomalySettings` holds its tuned values. Conventions (axes,
@@ -13,6 +13,16 @@ from ._channels import (
     SensorChannels,
     guess_channels,
 )
+from ._coverage import (
+    DEFAULT_FOOTPRINT,
+    FOOTPRINTS,
+    HULL_SPACINGS,
+    Coverage,
+    default_footprint,
+    survey_coverage,
+    swath,
+    track_hull,
+)
 from ._fitting import AnomalyFits, fit_anomalies, fits_table, refit_close
 from ._gate_fits import refit_gates
 from ._gridding import (
@@ -25,7 +35,7 @@ from ._gridding import (
 )
 from ._grouping import group_labels, join_picks, link_picks, pick_anomalies
 from ._levels import level_groups, level_window, levelled_readings, remove_level, running_level
-from ._qc import DEFAULT_FOOTPRINT_M, QC_COLUMNS, QC_STATUSES, SurveyQC, survey_qc
+from ._qc import QC_COLUMNS, QC_STATUSES, SurveyQC, survey_qc
 from ._qc_settings import QCSettings, read_qc_settings
 from ._qc_tracks import along_track_steps, long_passes, neighbour_distances, survey_passes
 from ._selection import dedupe, keep_strong
@@ -83,7 +93,6 @@ __all__ = [
     "fit_anomalies",
     "fits_table",
     "refit_gates",
-    "DEFAULT_FOOTPRINT_M",
     "QC_COLUMNS",
     "QC_STATUSES",
     "QCSettings",
@@ -94,4 +103,12 @@ __all__ = [
     "long_passes",
     "neighbour_distances",
     "survey_passes",
+    "Coverage",
+    "DEFAULT_FOOTPRINT",
+    "FOOTPRINTS",
+    "HULL_SPACINGS",
+    "default_footprint",
+    "survey_coverage",
+    "swath",
+    "track_hull",
 ]

@@ -18,18 +18,17 @@ import pandas as pd
 
 from ..errors import ValueRangeError
 from ..positioning import FIX_TYPES
+from ._coverage import default_footprint
 from ._levels import levelled_readings
 from ._qc_settings import QCSettings
 from ._qc_tracks import along_track_steps, long_passes, neighbour_distances, survey_passes
 
-__all__ = ["DEFAULT_FOOTPRINT_M", "QC_COLUMNS", "QC_STATUSES", "SurveyQC", "survey_qc"]
+__all__ = ["QC_COLUMNS", "QC_STATUSES", "SurveyQC", "survey_qc"]
 
 #: The columns of :attr:`SurveyQC.table`.
 QC_COLUMNS = ("check", "value", "unit", "threshold", "status", "source", "note")
 #: What a figure's ``status`` may be.
 QC_STATUSES = ("pass", "fail", "info", "not measured")
-#: The default sensor footprint (m) when none is given (the line-spacing threshold).
-DEFAULT_FOOTPRINT_M = 1.0
 
 
 @dataclass(frozen=True, eq=False)
@@ -307,9 +306,7 @@ def _noise(survey, correction, channels, noise, settings):
     return rows
 
 
-def survey_qc(
-    survey, correction, *, channels=None, noise=None, footprint=DEFAULT_FOOTPRINT_M, settings=None
-):
+def survey_qc(survey, correction, *, channels=None, noise=None, footprint=None, settings=None):
     """Field QC of a corrected survey: each figure against its threshold.
 
     Along-track spacing and speed are taken between consecutive readings of one pass
@@ -332,8 +329,9 @@ def survey_qc(
         The noise ``process`` measured per channel (the data's unit); a channel of
         ``channels`` not in it is measured here as ``process`` does
         (:func:`processing.anomalies.levelled_readings`); one only here has no unit.
-    footprint : float
-        The sensor's swath width across track (m): the line-spacing threshold.
+    footprint : float, optional
+        The sensor's swath width across track (m): the line-spacing threshold; None: the
+        instrument's (:func:`processing.anomalies.default_footprint`).
     settings : QCSettings, optional
         Thresholds; the defaults if None.
 
@@ -357,7 +355,7 @@ def survey_qc(
             f"settings must be a QCSettings, got {type(settings).__name__}",
             fix="give settings=processing.anomalies.QCSettings(...) or leave it out",
         )
-    footprint = float(footprint)
+    footprint = default_footprint(survey)[0] if footprint is None else float(footprint)
     if not footprint > 0 or not np.isfinite(footprint):
         raise ValueRangeError(
             f"footprint must be finite and > 0 m, got {footprint!r}",

@@ -2,7 +2,10 @@
 
 :func:`process_survey` is what ``cartgps process``, the report notebook and the
 panels all run; it holds no science of its own, only the order of the steps, which
-live in :mod:`processing.positioning` and :mod:`processing.anomalies`.
+live in :mod:`processing.positioning` and :mod:`processing.anomalies`. Per channel:
+:func:`processing.anomalies.levelled_readings`, ``grid_channel``, ``fit_anomalies`` (README,
+"How process fits anomalies"), as the panels call them; then the coverage
+(:mod:`processing.workflow._coverage_step`).
 """
 
 from __future__ import annotations
@@ -16,7 +19,6 @@ import pandas as pd
 from .._progress import as_progress
 from .._validation import check_grid_area, check_process_options, emi_gates
 from ..anomalies import (
-    DEFAULT_FOOTPRINT_M,
     AnomalySettings,
     fit_anomalies,
     fits_table,
@@ -26,6 +28,7 @@ from ..anomalies import (
     refit_gates,
     survey_qc,
 )
+from ._coverage_step import coverage_inputs, run_coverage
 from ._fit_lag import FIT_REFINEMENTS, fitted_channel, refine_lag_on_fits
 from ._latency import correct_with_latency
 from ._sensor_offsets import channel_positions
@@ -82,6 +85,8 @@ class ProcessResult:
         ``sensor_heading_source``.
     qc : processing.anomalies.SurveyQC or None
         The field QC of the corrected survey (:func:`processing.anomalies.survey_qc`).
+    coverage : processing.anomalies.Coverage or None
+        The swept area, the boundary and the gaps (:func:`processing.anomalies.survey_coverage`).
     """
 
     survey: object
@@ -91,9 +96,10 @@ class ProcessResult:
     fits: pd.DataFrame = field(default_factory=pd.DataFrame)
     parameters: dict = field(default_factory=dict)
     qc: object = None
+    coverage: object = None
 
 
-def field_qc(survey, correction, sensors, settings=None, footprint=DEFAULT_FOOTPRINT_M):
+def field_qc(survey, correction, sensors, settings=None, footprint=None):
     """The field QC of a run: :func:`processing.anomalies.survey_qc` on its channels.
 
     ``sensors`` holds :func:`process_survey`'s channel arguments (after :func:`_gated`):
@@ -251,11 +257,11 @@ def process_survey(
     sensor_offsets=None,
     gate_times=None,
     qc_settings=None,
+    footprint=None,
+    boundary=None,
+    min_gap_area=None,
 ):
-    """Correct a survey, then level, grid, pick and fit each channel with dipoles.
-
-    Per channel: :func:`processing.anomalies.levelled_readings`, ``grid_channel``,
-    ``fit_anomalies`` (README, "How process fits anomalies"); the panels call the same three.
+    """Correct a survey, then level, grid, pick and fit each channel, and map its coverage.
 
     Parameters
     ----------
@@ -263,10 +269,8 @@ def process_survey(
         As read by :func:`processing.read_survey`.
     emi_channel, mag_channel : str, optional
         EMI (mV; time gates ``"Ch1..Ch4"``, ``"Ch1,Ch2"``: :func:`_gated`), total-field (nT).
-    emi_height, mag_height : float
-        Sensor heights above the ground (m).
-    field_inclination, field_declination : float, optional
-        Earth's field direction (degrees), needed for a magnetic channel.
+    emi_height, mag_height, field_inclination, field_declination : float
+        Sensor heights above the ground (m); Earth's field (degrees), for a magnetic channel.
     method, antenna_height, antenna_offset, lag, lag_distance, wheelbase, track_width
         Correction, mast, latency, wheel distances (:func:`processing.correct`); no lag
         given: estimated (:func:`processing.positioning.estimate_lag`), else none and why,
@@ -276,6 +280,8 @@ def process_survey(
         the field-QC thresholds (:func:`field_qc`, ``ProcessResult.qc``; None: the defaults).
     spacing, fit_radius, max_extra, n_sigma, residual_rounds, sweeps
         The :class:`processing.anomalies.AnomalySettings` fields of those names.
+    footprint, boundary, min_gap_area : float, path, float, optional
+        Coverage: swath width (m; None: the instrument's), polygon file, smallest gap (m²).
     progress : None, bool or callable
         None silent, True a ``tqdm.auto`` bar, or ``progress(fraction, message)`` (conventions).
 
@@ -292,6 +298,7 @@ def process_survey(
     sensors = {k: v for k, v in locals().items() if k in _SENSOR_OPTIONS}  # as given, in order
     mast = {k: v for k, v in locals().items() if k in _CORRECTION_OPTIONS}
     sensors = _gated(survey, sensors, spacing=spacing, method=method, mast=mast)
+    swept = coverage_inputs(survey, footprint, boundary, min_gap_area)
     settings = AnomalySettings(**(tuned := {k: v for k, v in locals().items() if k in _TUNED}))
     report(0.0, "correcting positions")
     correction, latency = correct_with_latency(survey, method, _CHANNELS(sensors), **mast)
@@ -300,8 +307,11 @@ def process_survey(
     steps = (sensors, settings, report, method, mast, lag is None and lag_distance is None)
     correction, latency, fitted = _fit_and_refine(survey, correction, latency, *steps)
     grids, picks, rows, used, _ = fitted
+    cover = run_coverage(survey, correction, sensors, swept)
     report(1.0, "done")
-    parameters = _run_parameters(correction, sensors, tuned, latency, used)
-    qc = field_qc(survey, correction, sensors, qc_settings)
+    parameters = {**_run_parameters(correction, sensors, tuned, latency, used), **cover.parameters}
+    # the footprint is the line-spacing objective
+    qc = field_qc(survey, correction, sensors, qc_settings, cover.parameters["footprint_m"])
     picked = pd.concat(picks, ignore_index=True) if picks else pd.DataFrame()
-    return ProcessResult(survey, correction, grids, picked, fits_table(rows), parameters, qc)
+    fits = fits_table(rows)
+    return ProcessResult(survey, correction, grids, picked, fits, parameters, qc, cover)
