@@ -324,7 +324,7 @@ def _cmd_process(args):
     first = emi_gates(args.emi_channel, args.gate_times)[0][:1]
     channels = [c for c in (*first, args.mag_channel) if c is not None]
     check_positions_options(args.positions, args.survey[0], args.lag, args.lag_distance)
-    check_geopackage_output(args.out, channels, overwrite=args.overwrite)
+    check_geopackage_output(args.out, channels, overwrite=args.overwrite, diglist=True)
     source = args.survey[0]
     _check_new_output(args.out, args.overwrite, source, *([args.positions] * bool(args.positions)))
     survey, placed = read_input(args, source)
@@ -348,11 +348,13 @@ def _cmd_process(args):
         anomalies=result.anomalies,
         overwrite=args.overwrite,
         parameters={"command": "process", **result.parameters, **gradient},
+        targets=result.targets,  # and <stem>_diglist.csv beside, placed with the GeoPackage
     )
     print(
         f"{survey.source}: {len(survey)} rows, corrected with {result.correction.method}; "
         f"{_roles_and_tilt(survey, result.correction)}{_latency_text(result.correction)}; "
-        f"{len(result.anomalies)} anomalies, {len(result.fits)} dipole fits; wrote {out}"
+        f"{len(result.anomalies)} anomalies, {len(result.fits)} dipole fits, "
+        f"{len(result.targets)} targets; wrote {out}"
     )
     return 0
 

@@ -1,4 +1,4 @@
-"""Gridding, picking, levels, grouping, data weights, backfitting, selection and the fits.
+"""Gridding, picking, levels, grouping, data weights, backfits, selection, fits, dig list.
 
 :func:`fit_anomalies` is the one anomaly-fitting path (``cartgps process``, the report and
 the dipoles panel); :class:`AnomalySettings` holds its tuned values. Conventions (axes,
@@ -12,6 +12,14 @@ from ._channels import (
     NOT_MAG_WORDS,
     SensorChannels,
     guess_channels,
+)
+from ._diglist import (
+    DIGLIST_COLUMNS,
+    MATCH_FLOOR,
+    MATCH_MAX,
+    TOI_RATIO,
+    dig_list,
+    match_fits,
 )
 from ._fitting import AnomalyFits, fit_anomalies, fits_table, refit_close
 from ._gate_fits import refit_gates
@@ -27,6 +35,13 @@ from ._grouping import group_labels, join_picks, link_picks, pick_anomalies
 from ._levels import levelled_readings, remove_level
 from ._selection import dedupe, keep_strong
 from ._settings import AnomalySettings
+from ._target_errors import (
+    DEFAULT_CORRELATION,
+    PositionErrorModel,
+    TargetError,
+    radius_95,
+    target_covariance,
+)
 from ._targets import (
     DEFAULT_N_SIGMA,
     DEFAULT_SEPARATION,
@@ -77,4 +92,15 @@ __all__ = [
     "fit_anomalies",
     "fits_table",
     "refit_gates",
+    "DIGLIST_COLUMNS",
+    "MATCH_FLOOR",
+    "MATCH_MAX",
+    "TOI_RATIO",
+    "dig_list",
+    "match_fits",
+    "DEFAULT_CORRELATION",
+    "PositionErrorModel",
+    "TargetError",
+    "radius_95",
+    "target_covariance",
 ]

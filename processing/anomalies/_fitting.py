@@ -27,7 +27,8 @@ __all__ = ["AnomalyFits", "fit_anomalies", "fits_table", "refit_close"]
 def fits_table(rows):
     """Tidy one row per dipole from a list of (meta, DipoleFit, n_dipoles) tuples.
 
-    Columns: ``kind``, ``channel``, ``group_id``, ``n_dipoles``, ``target_easting``,
+    Columns: ``fit_id`` (the row number, 0-based: the dig list's ``emi_fit_id`` and
+    ``mag_fit_id``), ``kind``, ``channel``, ``group_id``, ``n_dipoles``, ``target_easting``,
     ``target_northing``, ``depth`` (m), the model parameters and their 1-σ
     uncertainties (``<name>_sd``) — the axis as ``axis_inclination`` and
     ``axis_azimuth`` (degrees, ``docs/conventions.md``) —, ``misfit``, ``coherence``, ``n_points``,
@@ -35,8 +36,8 @@ def fits_table(rows):
     ``anomaly_id``, ``reliable``) becomes a column too.
     """
     records = []
-    for meta, fit, n_dipoles in rows:
-        rec = dict(meta)
+    for fit_id, (meta, fit, n_dipoles) in enumerate(rows):
+        rec = {"fit_id": fit_id, **meta}
         rec["n_dipoles"] = n_dipoles
         for name, value in fit.parameters.items():
             rec[name] = float(value)

@@ -1,7 +1,7 @@
 """GeoPackage writer and reader: the survey's hand-off to QGIS.
 
 One GeoPackage per survey, with the layers :data:`processing.io.VECTOR_LAYERS` (``fixes``,
-``track_raw``, ``track_corrected``, ``segments``, ``anomalies``, ``dipole_fits``)
+``track_raw``, ``track_corrected``, ``segments``, ``anomalies``, ``dipole_fits``, ``targets``)
 and one float32 gridded-coverage raster ``grid_<channel>`` per gridded channel,
 all in the survey CRS. Every vector layer gets a default QGIS style in the
 ``layer_styles`` table (QML templates in ``processing/io/styles``, made by QGIS
@@ -64,6 +64,7 @@ def write_geopackage(
     parameters=None,
     overwrite=False,
     cog=True,
+    targets=None,
 ):
     """Write a survey, its correction, grids and fits to one GeoPackage for QGIS.
 
@@ -91,6 +92,10 @@ def write_geopackage(
         Replace an existing output (and its grid sidecars).
     cog : bool
         Also write each grid as ``<stem>_<grid table>.tif`` with a ``.qml`` beside.
+    targets : pandas.DataFrame, optional
+        The dig list (:func:`processing.anomalies.dig_list`, with ``easting_m``/``northing_m``):
+        the ``targets`` layer, and ``<stem>_diglist.csv`` beside the GeoPackage, written and
+        placed with it (all or nothing). None: an empty layer and no CSV.
 
     Returns
     -------
@@ -116,10 +121,12 @@ def write_geopackage(
     path = check_geopackage_path(path, survey, overwrite)
     grid_list = list(grids.values()) if isinstance(grids, dict) else list(grids or [])
     sidecars = [path.with_name(f"{path.stem}_{grid_table_name(g.channel)}.tif") for g in grid_list]
-    for car in sidecars:
+    diglist = [path.with_name(f"{path.stem}_diglist.csv")] if targets is not None else []
+    for car in [*sidecars, *diglist]:
         if car.exists() and not overwrite:
             raise OutputError(
-                "a grid GeoTIFF of this output exists already",
+                f"a {'dig list' if car.suffix == '.csv' else 'grid GeoTIFF'} of this output "
+                "exists already",
                 path=car,
                 fix="pass --overwrite to replace it",
             )
@@ -141,10 +148,13 @@ def write_geopackage(
         "segments": segments_layer(survey, correction, crs),
         "anomalies": points_layer(anomalies, "easting", "northing", crs),
         "dipole_fits": points_layer(fits, "target_easting", "target_northing", crs),
+        "targets": points_layer(targets, "easting_m", "northing_m", crs),
     }
     # the GeoPackage first: placing it claims the output against a concurrent run
     outputs = [path, *(p for car in sidecars if cog for p in (car, car.with_suffix(".qml")))]
-    with writing(outputs, overwrite=overwrite) as (tmp, *tmp_sidecars):
+    with writing([*outputs, *diglist], overwrite=overwrite) as (tmp, *tmp_sidecars):
+        if diglist:  # a plain CSV a spreadsheet or a field tablet's GIS opens as points
+            targets.to_csv(tmp_sidecars.pop(), index=False)
         write_fixes(tmp, frame, crs)
         for name in VECTOR_LAYERS[1:]:
             write_vector(tmp, name, vectors[name])

@@ -33,6 +33,7 @@ VECTOR_LAYERS = (
     "segments",
     "anomalies",
     "dipole_fits",
+    "targets",
 )
 try:
     import pyarrow  # noqa: F401
@@ -329,6 +330,7 @@ def write_vector(path, name, layer, metadata=None):
         "fixes": "Point",
         "anomalies": "Point",
         "dipole_fits": "Point",
+        "targets": "Point",
         "segments": "LineString",
         "track_raw": "MultiLineString",
         "track_corrected": "MultiLineString",

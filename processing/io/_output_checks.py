@@ -76,12 +76,13 @@ def check_geopackage_path(path, survey, overwrite):
     return check_output(path, overwrite=overwrite, inputs=[getattr(survey, "source", None)])
 
 
-def check_geopackage_output(path, channels=(), *, overwrite=False):
+def check_geopackage_output(path, channels=(), *, overwrite=False, diglist=False):
     """Refuse, before the work, an output that :func:`processing.write_geopackage` would refuse.
 
     The name must end in ``.gpkg``; no two channels may share a raster table name
     (:func:`processing.io.grid_table_name`); and without ``overwrite`` no grid
-    GeoTIFF of the given channels (``<stem>_grid_<channel>.tif``) may exist beside it.
+    GeoTIFF of the given channels (``<stem>_grid_<channel>.tif``), nor with ``diglist`` the
+    dig list (``<stem>_diglist.csv``), may exist beside it.
 
     Parameters
     ----------
@@ -91,6 +92,8 @@ def check_geopackage_output(path, channels=(), *, overwrite=False):
         The channels that will be gridded.
     overwrite : bool
         Whether existing outputs may be replaced.
+    diglist : bool
+        Whether the run writes a dig list CSV.
 
     Raises
     ------
@@ -127,3 +130,10 @@ file name ending in .gpkg.
                 path=car,
                 fix="pass --overwrite to replace it",
             )
+    csv = path.with_name(f"{path.stem}_diglist.csv")
+    if diglist and csv.exists() and not overwrite:
+        raise OutputError(
+            "the dig list of this output exists already",
+            path=csv,
+            fix="pass --overwrite to replace it",
+        )

@@ -26,6 +26,7 @@ from ..anomalies import (
 from ._fit_lag import FIT_REFINEMENTS, fitted_channel, refine_lag_on_fits
 from ._latency import correct_with_latency
 from ._sensor_offsets import channel_positions
+from ._targets import survey_targets
 
 __all__ = ["ProcessResult", "process_survey"]
 
@@ -75,6 +76,10 @@ class ProcessResult:
         ``"none"``) and ``latency_reason``; each channel's sensor offset as
         ``sensor_offsets`` (``{channel: {"forward": m, "left": m}}``) and
         ``sensor_heading_source``.
+    targets : pandas.DataFrame
+        The dig list, one row per buried item in rank order
+        (:func:`processing.anomalies.dig_list`); how it was made is in the correction's
+        parameters (``diglist_*``, :func:`processing.workflow._targets.survey_targets`).
     """
 
     survey: object
@@ -83,6 +88,7 @@ class ProcessResult:
     anomalies: pd.DataFrame = field(default_factory=pd.DataFrame)
     fits: pd.DataFrame = field(default_factory=pd.DataFrame)
     parameters: dict = field(default_factory=dict)
+    targets: pd.DataFrame = field(default_factory=pd.DataFrame)
 
 
 def _fit_channels(survey, correction, sensors, settings, report, span=(0.2, 1.0)):
@@ -174,6 +180,11 @@ def _fit_and_refine(
         channels=(sensors["emi_channel"], sensors["mag_channel"]),
         mast=mast,
     )
+
+
+def _errors(settings):
+    """The position error (m per axis) the fits of each kind counted, as the parameters say it."""
+    return {f"{k}_position_error": settings.position_error(k) for k in ("emi", "mag")}
 
 
 def _gated(survey, sensors, *, spacing, method, mast):
@@ -270,9 +281,9 @@ def process_survey(
     check_grid_area(correction.easting, correction.northing, spacing, path=survey.source)
     steps = (sensors, settings, report, method, mast, lag is None and lag_distance is None)
     correction, latency, fitted = _fit_and_refine(survey, correction, latency, *steps)
-    grids, picks, rows, used, _ = fitted
+    grids, picks, rows, used, evidence = fitted
     report(1.0, "done")
     anomalies = pd.concat(picks, ignore_index=True) if picks else pd.DataFrame()
-    parameters = {"method": correction.method, **sensors, **tuned, **latency}
-    parameters.update({f"{k}_position_error": used.position_error(k) for k in ("emi", "mag")})
-    return ProcessResult(survey, correction, grids, anomalies, fits_table(rows), parameters)
+    parameters = {"method": correction.method, **sensors, **tuned, **latency, **_errors(used)}
+    targets = survey_targets(survey, correction, evidence, fits := fits_table(rows), used, sensors)
+    return ProcessResult(survey, correction, grids, anomalies, fits, parameters, targets)

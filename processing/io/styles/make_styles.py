@@ -123,9 +123,51 @@ def main():
     fits.setLabeling(QgsVectorLayerSimpleLabeling(settings))
     fits.setLabelsEnabled(True)
     save(fits, "dipole_fits")
+    save_targets_style()
 
     save_grid_template()
     app.exitQgis()
+
+
+def save_targets_style():
+    """The dig list: a marker per target, its radius_95 circle to scale, labelled id and rank."""
+    from qgis.core import QgsSimpleMarkerSymbolLayer, QgsUnitTypes
+
+    targets = QgsVectorLayer(
+        "Point?field=target_id:string&field=rank:integer&field=radius_95_m:double",
+        "targets",
+        "memory",
+    )
+    sym = QgsMarkerSymbol.createSimple(
+        {"name": "diamond", "color": "#CC0000", "outline_color": "#000000", "size": "2.6"}
+    )
+    # the search circle: 2 x radius_95 across, in map units (metres), dashed
+    circle = QgsSimpleMarkerSymbolLayer.create(
+        {
+            "name": "circle",
+            "color": "255,255,255,0",
+            "outline_color": "#CC0000",
+            "outline_style": "dash",
+            "outline_width": "0.4",
+            "size": "1",
+        }
+    )
+    circle.setSizeUnit(QgsUnitTypes.RenderMapUnits)
+    circle.setDataDefinedProperty(
+        QgsSymbolLayer.PropertySize, QgsProperty.fromExpression('2 * coalesce("radius_95_m", 0)')
+    )
+    sym.insertSymbolLayer(0, circle)
+    targets.setRenderer(QgsSingleSymbolRenderer(sym))
+    settings = QgsPalLayerSettings()
+    settings.fieldName = '"target_id" || \' #\' || "rank"'
+    settings.isExpression = True
+    fmt = QgsTextFormat()
+    fmt.setFont(QFont("Sans", 9))
+    fmt.setSize(9)
+    settings.setFormat(fmt)
+    targets.setLabeling(QgsVectorLayerSimpleLabeling(settings))
+    targets.setLabelsEnabled(True)
+    save(targets, "targets")
 
 
 #: Placeholders the export replaces with each grid's value range.
