@@ -14,7 +14,9 @@
    (``emi_fit_id``, ``mag_fit_id``; NaN for a channel that did not see it). The merged
    position and depth weight the two fits by the inverse of their channel-specific (noise)
    covariance; the position error both channels share (one antenna) does not average out,
-   so it is added to the merged covariance in full (GLS with a shared error).
+   so it is added to the merged covariance in full (GLS with a shared error). Two fits
+   further apart than their noise allows scale the merged noise covariance by χ²/3 (the
+   Particle Data Group's rule for inconsistent measurements).
 3. **radius_95** (m) is the radius of the circle about the listed position holding 95 % of
    the bivariate normal of its horizontal covariance (:func:`processing.anomalies.radius_95`).
 4. **Rank.** First how confidently the item is ordnance-like (``toi``): with an EMI fit,
@@ -190,6 +192,11 @@ def _merge(x, noise, cov):
         return sum(w @ xi for w, xi in zip(weights, x, strict=True)), merged
     weights = [merged_noise @ w for w in inverse]
     position = sum(w @ xi for w, xi in zip(weights, x, strict=True))
+    # two fits further apart than their own errors allow: the merged error is scaled by
+    # the excess (the Particle Data Group's rule for inconsistent measurements)
+    gap = x[0] - x[1]
+    chi2 = float(gap @ np.linalg.solve(noise[0] + noise[1], gap))
+    merged_noise = merged_noise * max(1.0, chi2 / len(gap))
     both = 0.5 * (shared[0] + shared[1])  # the error the two channels share
     out = merged_noise + sum(w @ s @ w.T for w, s in zip(weights, shared, strict=True))
     out = out + weights[0] @ both @ weights[1].T + weights[1] @ both @ weights[0].T

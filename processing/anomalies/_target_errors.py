@@ -241,13 +241,29 @@ def target_covariance(channel, fit, model, velocity, *, weighted, reach=4.0):
     residual = channel.data[index] - model_near(
         channel.fits, east, north, channel.height, index, reach
     )
-    # misfit beyond noise and position error (model error) inflates the noise, never below it
-    excess = np.mean(residual**2) - np.mean(np.diag(position))
-    white = max(noise**2, excess)
-    noise_cov = white * operator @ operator.T
+    noise_cov = _noise_covariance(operator, residual, index, noise)
     cov = noise_cov + operator @ position @ operator.T
     snr = float(np.max(np.abs(values)) / noise)
     return TargetError(cov[:3, :3], noise_cov[:3, :3], fit_cov, snr, int(index.size))
+
+
+def _noise_covariance(operator, residual, index, noise):
+    """The parameters' covariance from the data's own errors: white noise, or what the misfit says.
+
+    White instrument noise gives ``noise² A Aᵀ``. A misfit the model leaves (a neighbour's
+    tail, ground that is not flat, an axis the dipole gets wrong) is correlated along each
+    pass and does not average like noise; the cluster-robust sandwich ``A Ω Aᵀ`` with ``Ω``
+    the outer products of each pass's residuals (consecutive rows of the window), scaled by
+    ``g / (g − 1)`` for ``g`` passes, counts it. The larger of the two (by the horizontal
+    trace) is taken: never less than the noise.
+    """
+    white = noise**2 * operator @ operator.T
+    passes = np.split(np.arange(index.size), np.flatnonzero(np.diff(index) > 1) + 1)
+    if len(passes) < 2:
+        return white
+    weighted = np.stack([operator[:, rows] @ residual[rows] for rows in passes])
+    robust = weighted.T @ weighted * len(passes) / (len(passes) - 1)
+    return robust if np.trace(robust[:2, :2]) > np.trace(white[:2, :2]) else white
 
 
 def _fit_block(fit):
