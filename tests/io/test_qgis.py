@@ -101,6 +101,9 @@ def test_opens_in_qgis_322_styled_without_warnings(processed, artifacts):
     assert layers["fixes"]["renderer_attribute"] == "motion_state"
     assert layers["segments"]["renderer_attribute"] == "kind"
     assert layers["dipole_fits"]["labels"] is True
+    # the dig list: one labelled point per target, labelled with its id and rank
+    assert layers["targets"]["labels"] is True and layers["targets"]["features"] >= 2
+    assert {'"target_id"', '"rank"'} <= set(layers["targets"]["label_expression"].split(" "))
     assert layers["dipole_fits"]["features"] >= 2 and layers["segments"]["features"] > 6
     for table, info in report["rasters"].items():
         assert info["valid"] and info["crs"] == "EPSG:32616", table

@@ -49,6 +49,9 @@ for table, kind in contents:
             "renderer": renderer.type() if renderer else None,
             "renderer_attribute": getattr(renderer, "classAttribute", lambda: None)(),
             "labels": layer.labelsEnabled(),
+            "label_expression": layer.labeling().settings().fieldName
+            if layer.labelsEnabled() and layer.labeling()
+            else None,
         }
         layers.append(layer)
     elif kind == "2d-gridded-coverage":
