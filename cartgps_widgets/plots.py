@@ -586,3 +586,59 @@ def decay_figure(fits, gates, times, *, count=4):
     if len(chosen):
         ax.legend(fontsize="small")
     return fig
+
+
+def targets_figure(targets, grid=None, *, count=None, title="Dig list"):
+    """The dig list on a map: each target, its radius_95 circle to scale, its id and rank.
+
+    Parameters
+    ----------
+    targets : pandas.DataFrame
+        :func:`processing.anomalies.dig_list` (``easting_m``, ``northing_m``,
+        ``radius_95_m``, ``target_id``, ``rank``, ``channels``).
+    grid : processing.anomalies.Grid, optional
+        A channel's grid drawn underneath (grey).
+    count : int, optional
+        Label only the first ``count`` ranks (all drawn).
+    title : str
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
+    from matplotlib.patches import Circle
+
+    fig, axes = _figure(6.5, 5.5)
+    ax = axes[0, 0]
+    if len(targets):
+        o = _origin(targets.easting_m.to_numpy(float), targets.northing_m.to_numpy(float))
+    elif grid is not None:
+        o = (float(np.floor(grid.bounds[0])), float(np.floor(grid.bounds[2])))
+    else:
+        o = (0.0, 0.0)
+    if grid is not None:
+        west, east, south, north = grid.bounds
+        ax.imshow(
+            np.ma.masked_invalid(grid.values),
+            extent=(west - o[0], east - o[0], south - o[1], north - o[1]),
+            origin="upper",
+            cmap="Greys",
+            interpolation="nearest",
+        )
+    colours = {"emi+mag": "#CC0000", "emi": "#0072B2", "mag": "#E69F00"}
+    for row in targets.itertuples():
+        x, y = row.easting_m - o[0], row.northing_m - o[1]
+        colour = colours.get(row.channels, "k")
+        if np.isfinite(row.radius_95_m):
+            ax.add_patch(Circle((x, y), row.radius_95_m, fill=False, ec=colour, ls="--", lw=1))
+        ax.plot(x, y, "D", color=colour, ms=4)
+        if count is None or row.rank <= count:
+            ax.annotate(f"{row.target_id} #{row.rank}", (x, y), xytext=(4, 4),
+                        textcoords="offset points", fontsize=7)  # fmt: skip
+    for name, colour in colours.items():
+        ax.plot([], [], "D", color=colour, ms=4, label=name)
+    ax.plot([], [], "--", color="k", lw=1, label="radius_95")
+    ax.legend(loc="upper right", fontsize="small")
+    _label_axes(ax, o)
+    ax.set_title(title)
+    return fig

@@ -85,6 +85,8 @@ def test_survey_report(tmp_path):
     assert "data:image/png;base64" in text  # static figures, readable offline
     assert "read_survey(" not in text  # no input cells
     assert "target_easting" in text and "antenna_height" in text  # fits and parameters
+    # the dig list: its map with the radius_95 circles and the top of the list
+    assert "diglist.png" in pngs and "radius_95_m" in text and "T0001" in text
     # the example's lag estimate is not significant: no herringbone figure, and why
     assert "No before/after herringbone: no lag was applied" in text
     assert "herringbone.png" not in pngs
