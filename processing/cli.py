@@ -332,7 +332,7 @@ def _cmd_process(args):
     first = emi_gates(args.emi_channel, args.gate_times)[0][:1]
     channels = [c for c in (*first, args.mag_channel) if c is not None]
     check_positions_options(args.positions, args.survey[0], args.lag, args.lag_distance)
-    check_geopackage_output(args.out, channels, overwrite=args.overwrite)
+    check_geopackage_output(args.out, channels, overwrite=args.overwrite, diglist=True)
     source = args.survey[0]
     _check_new_output(args.out, args.overwrite, source, *([args.positions] * bool(args.positions)))
     qc_settings = qc_settings_from(args)  # a bad settings file stops the run before any work
@@ -361,12 +361,13 @@ def _cmd_process(args):
         parameters={"command": "process", **result.parameters, **gradient},
         qc=result.qc,
         coverage_gaps=result.coverage.gaps,
+        targets=result.targets,  # and <stem>_diglist.csv beside, placed with the GeoPackage
     )
     print(
         f"{survey.source}: {len(survey)} rows, corrected with {result.correction.method}; "
         f"{_roles_and_tilt(survey, result.correction)}{_latency_text(result.correction)}; "
-        f"{len(result.anomalies)} anomalies, {len(result.fits)} dipole fits; "
-        f"{coverage_text(result.parameters)}; wrote {out}"
+        f"{len(result.anomalies)} anomalies, {len(result.fits)} dipole fits, "
+        f"{len(result.targets)} targets; {coverage_text(result.parameters)}; wrote {out}"
     )
     summary, failures = qc_summary(result.qc)  # a QC fail is no error: the exit status stays 0
     print(summary)

@@ -1,4 +1,4 @@
-"""Gridding, picking, levels, grouping, weights, backfitting, selection, fits, QC and coverage.
+"""Gridding, picking, levels, grouping, weights, backfits, selection, fits, QC, coverage, dig list.
 
 :func:`fit_anomalies` is the one anomaly-fitting path (``cartgps process``, the report and
 the dipoles panel); :class:`AnomalySettings` holds its tuned values. Conventions (axes,
@@ -23,6 +23,14 @@ from ._coverage import (
     swath,
     track_hull,
 )
+from ._diglist import (
+    DIGLIST_COLUMNS,
+    MATCH_FLOOR,
+    MATCH_MAX,
+    TOI_RATIO,
+    dig_list,
+    match_fits,
+)
 from ._fitting import AnomalyFits, fit_anomalies, fits_table, refit_close
 from ._gate_fits import refit_gates
 from ._gridding import (
@@ -40,6 +48,13 @@ from ._qc_settings import QCSettings, read_qc_settings
 from ._qc_tracks import along_track_steps, long_passes, neighbour_distances, survey_passes
 from ._selection import dedupe, keep_strong
 from ._settings import AnomalySettings
+from ._target_errors import (
+    DEFAULT_CORRELATION,
+    PositionErrorModel,
+    TargetError,
+    radius_95,
+    target_covariance,
+)
 from ._targets import (
     DEFAULT_N_SIGMA,
     DEFAULT_SEPARATION,
@@ -111,4 +126,15 @@ __all__ = [
     "survey_coverage",
     "swath",
     "track_hull",
+    "DIGLIST_COLUMNS",
+    "MATCH_FLOOR",
+    "MATCH_MAX",
+    "TOI_RATIO",
+    "dig_list",
+    "match_fits",
+    "DEFAULT_CORRELATION",
+    "PositionErrorModel",
+    "TargetError",
+    "radius_95",
+    "target_covariance",
 ]

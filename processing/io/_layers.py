@@ -34,6 +34,7 @@ VECTOR_LAYERS = (
     "segments",
     "anomalies",
     "dipole_fits",
+    "targets",
 )
 try:
     import pyarrow  # noqa: F401
@@ -341,6 +342,7 @@ def write_vector(path, name, layer, metadata=None):
         "anomalies": "Point",
         "dipole_fits": "Point",
         "coverage_gaps": "Polygon",
+        "targets": "Point",
         "segments": "LineString",
         "track_raw": "MultiLineString",
         "track_corrected": "MultiLineString",

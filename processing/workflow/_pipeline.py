@@ -32,6 +32,7 @@ from ._coverage_step import coverage_inputs, run_coverage
 from ._fit_lag import FIT_REFINEMENTS, fitted_channel, refine_lag_on_fits
 from ._latency import correct_with_latency
 from ._sensor_offsets import channel_positions
+from ._targets import survey_targets
 
 __all__ = ["ProcessResult", "process_survey"]
 
@@ -87,6 +88,10 @@ class ProcessResult:
         The field QC of the corrected survey (:func:`processing.anomalies.survey_qc`).
     coverage : processing.anomalies.Coverage or None
         The swept area, the boundary and the gaps (:func:`processing.anomalies.survey_coverage`).
+    targets : pandas.DataFrame
+        The dig list, one row per buried item in rank order
+        (:func:`processing.anomalies.dig_list`); how it was made is in the correction's
+        parameters (``diglist_*``, :func:`processing.workflow._targets.survey_targets`).
     """
 
     survey: object
@@ -97,6 +102,7 @@ class ProcessResult:
     parameters: dict = field(default_factory=dict)
     qc: object = None
     coverage: object = None
+    targets: pd.DataFrame = field(default_factory=pd.DataFrame)
 
 
 def field_qc(survey, correction, sensors, settings=None, footprint=None):
@@ -113,11 +119,17 @@ def field_qc(survey, correction, sensors, settings=None, footprint=None):
     return survey_qc(survey, correction, channels=channels, footprint=footprint, settings=settings)
 
 
+def _coverage_and_qc(survey, correction, sensors, swept, qc_settings, report):
+    """The run's coverage and field QC (its footprint the line-spacing objective); then done."""
+    cover = run_coverage(survey, correction, sensors, swept)
+    qc = field_qc(survey, correction, sensors, qc_settings, cover.parameters["footprint_m"])
+    report(1.0, "done")
+    return cover, qc
+
+
 def _run_parameters(correction, sensors, tuned, latency, used):
     """The run's parameters: method, channels, settings, latency and the position errors."""
-    parameters = {"method": correction.method, **sensors, **tuned, **latency}
-    parameters.update({f"{k}_position_error": used.position_error(k) for k in ("emi", "mag")})
-    return parameters
+    return {"method": correction.method, **sensors, **tuned, **latency, **_errors(used)}
 
 
 def _fit_channels(survey, correction, sensors, settings, report, span=(0.2, 1.0)):
@@ -211,6 +223,11 @@ def _fit_and_refine(
     )
 
 
+def _errors(settings):
+    """The position error (m per axis) the fits of each kind counted, as the parameters say it."""
+    return {f"{k}_position_error": settings.position_error(k) for k in ("emi", "mag")}
+
+
 def _gated(survey, sensors, *, spacing, method, mast):
     """The options checked; the sensor options with ``emi_channel`` the first gate, and the gates.
 
@@ -272,9 +289,8 @@ def process_survey(
     emi_height, mag_height, field_inclination, field_declination : float
         Sensor heights above the ground (m); Earth's field (degrees), for a magnetic channel.
     method, antenna_height, antenna_offset, lag, lag_distance, wheelbase, track_width
-        Correction, mast, latency, wheel distances (:func:`processing.correct`); no lag
-        given: estimated (:func:`processing.positioning.estimate_lag`), else none and why,
-        refined on the fitted dipoles (:mod:`processing.workflow._fit_lag`).
+        Correction, mast, latency, wheels (:func:`processing.correct`); no lag: estimated
+        (:func:`processing.positioning.estimate_lag`), refined on the fits (``_fit_lag``).
     sensor_offsets, gate_times, qc_settings : dict, sequence of float, QCSettings, optional
         ``{channel: (forward, left)}``: a sensor's offset (m) from the ground point; gate times;
         the field-QC thresholds (:func:`field_qc`, ``ProcessResult.qc``; None: the defaults).
@@ -306,12 +322,9 @@ def process_survey(
     check_grid_area(correction.easting, correction.northing, spacing, path=survey.source)
     steps = (sensors, settings, report, method, mast, lag is None and lag_distance is None)
     correction, latency, fitted = _fit_and_refine(survey, correction, latency, *steps)
-    grids, picks, rows, used, _ = fitted
-    cover = run_coverage(survey, correction, sensors, swept)
-    report(1.0, "done")
+    grids, picks, rows, used, evidence = fitted
+    cover, qc = _coverage_and_qc(survey, correction, sensors, swept, qc_settings, report)
     parameters = {**_run_parameters(correction, sensors, tuned, latency, used), **cover.parameters}
-    # the footprint is the line-spacing objective
-    qc = field_qc(survey, correction, sensors, qc_settings, cover.parameters["footprint_m"])
     picked = pd.concat(picks, ignore_index=True) if picks else pd.DataFrame()
-    fits = fits_table(rows)
-    return ProcessResult(survey, correction, grids, picked, fits, parameters, qc, cover)
+    targets = survey_targets(survey, correction, evidence, fits := fits_table(rows), used, sensors)
+    return ProcessResult(survey, correction, grids, picked, fits, parameters, qc, cover, targets)

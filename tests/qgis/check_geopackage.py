@@ -53,6 +53,9 @@ for table, kind in contents:
             "symbol_style": renderer.symbol().symbolLayer(0).properties().get("style")
             if renderer is not None and renderer.type() == "singleSymbol"
             else None,
+            "label_expression": layer.labeling().settings().fieldName
+            if layer.labelsEnabled() and layer.labeling()
+            else None,
         }
         layers.append(layer)
     elif kind == "2d-gridded-coverage":
