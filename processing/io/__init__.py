@@ -33,6 +33,13 @@ from ._outputs import (
 )
 from ._positions import lag_applied_in_matching
 from ._provenance import PROVENANCE_TABLE, read_provenance, sha256_of, write_provenance
+from ._qgis_project import (
+    PROJECT_LAYER_ORDER,
+    QGIS_PROJECTS_TABLE,
+    project_layers,
+    read_qgis_project,
+    write_qgis_project,
+)
 from ._rasters import grid_table_name
 from ._readers import FORMATS, read_survey
 
@@ -71,6 +78,11 @@ __all__ = [
     "PROVENANCE_TABLE",
     "read_geopackage",
     "read_provenance",
+    "PROJECT_LAYER_ORDER",
+    "QGIS_PROJECTS_TABLE",
+    "project_layers",
+    "read_qgis_project",
+    "write_qgis_project",
     "sha256_of",
     "lag_applied_in_matching",
     "write_geopackage",

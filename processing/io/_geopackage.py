@@ -6,7 +6,9 @@ and one float32 gridded-coverage raster ``grid_<channel>`` per gridded channel,
 all in the survey CRS. Every vector layer gets a default QGIS style in the
 ``layer_styles`` table (QML templates in ``processing/io/styles``, made by QGIS
 itself); rasters get a Cloud-Optimised GeoTIFF beside the GeoPackage with a
-same-name ``.qml``, because QGIS styles rasters from sidecars only.
+same-name ``.qml``, because QGIS styles rasters from sidecars only. A QGIS project named
+after the file (table ``qgis_projects``, :func:`write_qgis_project`) holds every layer
+styled, the grids with their colour ramps.
 
 Every write builds the whole file under a temporary name in the output's folder
 and moves it into place (:func:`processing.io.writing`), so an interrupted
@@ -43,6 +45,7 @@ from ._layers import (
 from ._output_checks import check_geopackage_path
 from ._outputs import writing
 from ._provenance import input_sha256, parameters_record, read_provenance, write_provenance
+from ._qgis_project import write_qgis_project
 from ._rasters import grid_table_name, write_cog, write_grid
 from ._styles import write_styles
 
@@ -152,6 +155,9 @@ def write_geopackage(
             write_grid(tmp, g)
         write_styles(tmp, VECTOR_LAYERS)
         write_provenance(tmp, provenance)
+        write_qgis_project(
+            tmp, path.name, survey.crs, name=path.stem, source=source, grids=grid_list
+        )
         if cog:  # each COG's .qml goes beside it, under the partial name that follows it
             for g, car in zip(grid_list, tmp_sidecars[::2], strict=True):
                 write_cog(car, g)

@@ -15,6 +15,7 @@ import numpy as np
 from ._styles import rescaled_grid_qml
 
 __all__ = [
+    "grid_range",
     "grid_table_name",
     "write_cog",
     "write_grid",
@@ -101,9 +102,21 @@ def write_cog(path, grid):
     ) as dst:
         dst.write(values, 1)
         dst.update_tags(channel=str(grid.channel))
+    Path(path).with_suffix(".qml").write_text(rescaled_grid_qml(*grid_range(grid)), "utf-8")
+
+
+def grid_range(grid):
+    """The value range a grid's colour ramp spans: its 2nd to 98th percentile ((0, 1) if empty).
+
+    Examples
+    --------
+    >>> from types import SimpleNamespace
+    >>> grid_range(SimpleNamespace(values=np.array([[np.nan, 0.0], [50.0, 100.0]])))
+    (2.0, 98.0)
+    """
     finite = grid.values[np.isfinite(grid.values)]
     lo, hi = np.percentile(finite, [2, 98]) if finite.size else (0.0, 1.0)
-    Path(path).with_suffix(".qml").write_text(rescaled_grid_qml(float(lo), float(hi)), "utf-8")
+    return float(lo), float(hi)
 
 
 def _wkt(crs):

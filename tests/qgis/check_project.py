@@ -1,0 +1,132 @@
+"""Load the QGIS project stored in a cartgps GeoPackage with Debian's QGIS; report it as JSON.
+
+Run with Debian's python3 (python3-qgis), offscreen:
+``QT_QPA_PLATFORM=offscreen /usr/bin/python3 check_project.py OUT.gpkg NAME RENDER.png``
+
+It reads ``geopackage:OUT.gpkg?projectName=NAME`` as QGIS's "Project > Open From >
+GeoPackage" does, reports every layer (validity, renderer, labels), compares each vector
+renderer with the default style QGIS gives the same layer from ``layer_styles``, renders the
+visible layers on the project's default view and counts the hues drawn over each grid.
+"""
+
+import colorsys
+import json
+import sys
+
+from qgis.core import (
+    Qgis,
+    QgsApplication,
+    QgsMapRendererParallelJob,
+    QgsMapSettings,
+    QgsProject,
+    QgsRasterLayer,
+    QgsVectorLayer,
+)
+from qgis.PyQt.QtCore import QSize
+from qgis.PyQt.QtGui import QColor
+
+path, name, png = sys.argv[1:]
+WIDTH, HEIGHT = 900, 700
+app = QgsApplication([], False)
+app.initQgis()
+messages = []
+
+
+def on_message(message, tag, level):
+    if level >= Qgis.Warning:
+        messages.append(f"{tag}: {message}")
+
+
+QgsApplication.messageLog().messageReceived.connect(on_message)
+project = QgsProject.instance()
+report = {"qgis": Qgis.QGIS_VERSION, "read": project.read(f"geopackage:{path}?projectName={name}")}
+root = project.layerTreeRoot()
+report["order"] = [node.layer().name() for node in root.findLayers()]
+report["visible"] = [node.layer().name() for node in root.findLayers() if node.isVisible()]
+report["crs"] = project.crs().authid()
+report["title"] = project.title()
+view = project.viewSettings().defaultViewExtent()
+report["view"] = [view.xMinimum(), view.yMinimum(), view.xMaximum(), view.yMaximum()]
+report["layers"] = {}
+standalone = []
+for node in root.findLayers():
+    layer = node.layer()
+    renderer = layer.renderer()
+    info = {
+        "valid": layer.isValid(),
+        "kind": "raster" if isinstance(layer, QgsRasterLayer) else "vector",
+        "crs": layer.crs().authid(),
+        "source": layer.source(),
+        "renderer": renderer.type() if renderer else None,
+    }
+    if isinstance(layer, QgsVectorLayer):
+        # the same table opened alone takes its default style from layer_styles
+        alone = QgsVectorLayer(layer.source(), layer.name(), "ogr")
+        standalone.append(alone)
+        info["labels"] = layer.labelsEnabled()
+        info["renderer_attribute"] = getattr(renderer, "classAttribute", lambda: None)()
+        info["same_as_layer_styles"] = (
+            renderer.dump() == alone.renderer().dump()
+            and layer.labelsEnabled() == alone.labelsEnabled()
+        )
+        info["features"] = layer.featureCount()
+    else:
+        info["band"] = renderer.band() if renderer else None
+        shader = renderer.shader().rasterShaderFunction() if renderer else None
+        info["ramp"] = (
+            [shader.minimumValue(), shader.maximumValue(), len(shader.colorRampItemList())]
+            if shader
+            else None
+        )
+        info["nodata"] = layer.dataProvider().sourceNoDataValue(1)
+        extent = layer.extent()
+        info["extent"] = [
+            extent.xMinimum(),
+            extent.yMinimum(),
+            extent.xMaximum(),
+            extent.yMaximum(),
+        ]
+    report["layers"][layer.name()] = info
+
+
+def render(layers, extent, out=None):
+    """Draw layers (top first) over an extent of the project CRS; the image."""
+    settings = QgsMapSettings()
+    settings.setLayers(layers)
+    settings.setBackgroundColor(QColor(255, 255, 255))
+    settings.setOutputSize(QSize(WIDTH, HEIGHT))
+    settings.setDestinationCrs(project.crs())
+    settings.setExtent(extent)
+    job = QgsMapRendererParallelJob(settings)
+    job.start()
+    job.waitForFinished()
+    image = job.renderedImage()
+    if out is not None:
+        report["rendered"] = image.save(out, "png")
+    return image
+
+
+def hues(image, step=3):
+    """Distinct 10-degree hue bins among the saturated pixels of an image (grey gives 0)."""
+    bins = set()
+    for x in range(0, image.width(), step):
+        for y in range(0, image.height(), step):
+            c = QColor(image.pixel(x, y))
+            h, s, v = colorsys.rgb_to_hsv(c.redF(), c.greenF(), c.blueF())
+            if s > 0.3 and v > 0.2:
+                bins.add(int(h * 36))
+    return len(bins)
+
+
+shown = [node.layer() for node in root.findLayers() if node.isVisible()]
+report["hues"] = hues(render(shown, view, png))
+for node in root.findLayers():
+    layer = node.layer()
+    if isinstance(layer, QgsRasterLayer):  # each grid alone, as the project styles it
+        report["layers"][layer.name()]["hues"] = hues(render([layer], layer.extent()))
+report["messages"] = messages
+print(json.dumps(report))
+# every layer must go before exitQgis, or the process segfaults at exit
+standalone.clear()
+project.clear()
+app.exitQgis()
