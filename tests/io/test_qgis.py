@@ -2,6 +2,7 @@
 
 import json
 import os
+import shutil
 import subprocess
 import sys
 
@@ -13,7 +14,7 @@ from _helpers import ROOT
 
 from processing import read_survey, write_geopackage
 from processing.anomalies import NODATA
-from processing.io import VECTOR_LAYERS, read_geopackage
+from processing.io import PROJECT_LAYER_ORDER, VECTOR_LAYERS, read_geopackage
 from processing.simulation import BuriedTarget, realistic_survey
 
 CHECK = ROOT / "tests" / "qgis" / "check_geopackage.py"
@@ -160,3 +161,64 @@ def test_grids_in_qgis_match_what_was_gridded(processed):
     np.testing.assert_allclose(
         np.where(values == NODATA, np.nan, values), grid.values, rtol=1e-6, equal_nan=True
     )
+
+
+PROJECT_CHECK = ROOT / "tests" / "qgis" / "check_project.py"
+
+
+def test_embedded_project_opens_every_layer_styled_and_the_grids_in_colour(
+    processed, artifacts, tmp_path
+):
+    """`Project > Open From > GeoPackage` in QGIS 3.22: the project of a moved copy of the file."""
+    import xml.etree.ElementTree as ET
+
+    out, _, sim = processed
+    # a copy in another folder: the project's layers must be the copy's own tables
+    moved = tmp_path / "elsewhere" / out.name
+    moved.parent.mkdir()
+    shutil.copy(out, moved)
+    png = artifacts / "qgis_project_render.png"
+    run = subprocess.run(
+        ["/usr/bin/python3", str(PROJECT_CHECK), str(moved), "survey", str(png)],
+        capture_output=True,
+        text=True,
+        env={**os.environ, "QT_QPA_PLATFORM": "offscreen"},
+        timeout=300,
+    )
+    assert run.returncode == 0, run.stderr
+    noise = [line for line in run.stderr.splitlines() if line and "XDG_RUNTIME_DIR" not in line]
+    report = json.loads(run.stdout)
+    assert report["qgis"].startswith("3.22") and report["read"]
+    assert noise == [] and report["messages"] == []
+    assert read_geopackage(out).metadata["qgis_project"] == "survey"
+    grids = ["grid_em61", "grid_mag"]
+    assert report["order"] == [t for t in PROJECT_LAYER_ORDER if t in VECTOR_LAYERS] + grids
+    assert report["visible"] == report["order"][:-1]  # opaque grids: the first one shown
+    assert report["crs"] == "EPSG:32616" and report["title"].startswith("survey: ")
+    layers = report["layers"]
+    for name, info in layers.items():
+        assert info["valid"] and info["crs"] == "EPSG:32616", (name, info)
+        assert str(moved) in info["source"], info["source"]
+    for name in VECTOR_LAYERS:
+        assert layers[name]["same_as_layer_styles"], name  # the layer_styles default, as is
+    assert layers["dipole_fits"]["labels"] is True
+    assert layers["fixes"]["renderer_attribute"] == "motion_state"
+    assert layers["fixes"]["features"] == len(sim.data)
+    view = report["view"]
+    for table in grids:
+        info = layers[table]
+        assert info["renderer"] == "singlebandpseudocolor" and info["nodata"] == NODATA
+        # the ramp of the COG's .qml sidecar
+        qml = ET.parse(out.parent / f"survey_{table}.qml").find(".//colorrampshader")
+        lo, hi, stops = info["ramp"]
+        assert lo == pytest.approx(float(qml.get("minimumValue")))
+        assert hi == pytest.approx(float(qml.get("maximumValue")))
+        assert stops == len(qml.findall("item")) and hi > lo
+        # in colour; QGIS opens the same table grey without the project
+        assert info["hues"] >= 8, info
+        assert info["renderer_without_project"] == "singlebandgray"
+        assert info["hues_without_project"] == 0
+        box = info["extent"]  # the initial view shows the whole survey
+        assert view[0] <= box[0] and view[1] <= box[1] and view[2] >= box[2] and view[3] >= box[3]
+    assert report["rendered"] and report["hues"] >= 8 and png.stat().st_size > 10_000
+    assert sorted(p.name for p in tmp_path.rglob("*.aux.xml")) == []

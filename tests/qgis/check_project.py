@@ -6,7 +6,8 @@ Run with Debian's python3 (python3-qgis), offscreen:
 It reads ``geopackage:OUT.gpkg?projectName=NAME`` as QGIS's "Project > Open From >
 GeoPackage" does, reports every layer (validity, renderer, labels), compares each vector
 renderer with the default style QGIS gives the same layer from ``layer_styles``, renders the
-visible layers on the project's default view and counts the hues drawn over each grid.
+visible layers on the project's default view, and counts the hues of each grid drawn alone,
+as the project styles it and, for a control, as QGIS opens the table without the project.
 """
 
 import colorsys
@@ -123,10 +124,18 @@ report["hues"] = hues(render(shown, view, png))
 for node in root.findLayers():
     layer = node.layer()
     if isinstance(layer, QgsRasterLayer):  # each grid alone, as the project styles it
-        report["layers"][layer.name()]["hues"] = hues(render([layer], layer.extent()))
+        info = report["layers"][layer.name()]
+        info["hues"] = hues(render([layer], layer.extent()))
+        # the control: the same table opened from the GeoPackage without the project
+        plain = QgsRasterLayer(f"GPKG:{path}:{layer.name()}", layer.name(), "gdal")
+        standalone.append(plain)
+        info["hues_without_project"] = hues(render([plain], layer.extent()))
+        info["renderer_without_project"] = plain.renderer().type()
 report["messages"] = messages
 print(json.dumps(report))
-# every layer must go before exitQgis, or the process segfaults at exit
+# every layer (and every name that holds one) must go before exitQgis, or the exit crashes
+for held in ("layer", "node", "renderer", "shader", "alone", "plain", "root"):
+    globals().pop(held, None)
 standalone.clear()
 project.clear()
 app.exitQgis()
