@@ -83,8 +83,11 @@ def write_provenance(path, entries):
     >>> import tempfile, pathlib, sqlite3
     >>> p = pathlib.Path(tempfile.mkdtemp()) / "p.gpkg"
     >>> write_provenance(p, {"crs": "EPSG:32616"})
+    >>> write_provenance(p, {"qgis_project": "p"})  # adds a key; the extension stays one row
     >>> read_provenance(p)
-    {'crs': 'EPSG:32616'}
+    {'crs': 'EPSG:32616', 'qgis_project': 'p'}
+    >>> sqlite3.connect(p).execute("SELECT count(*) FROM gpkg_extensions").fetchone()
+    (1,)
     """
     import sqlite3
     from contextlib import closing
@@ -104,16 +107,20 @@ def write_provenance(path, entries):
                extension_name TEXT NOT NULL, definition TEXT NOT NULL, scope TEXT NOT NULL,
                CONSTRAINT ge_tce UNIQUE (table_name, column_name, extension_name))"""
         )
+        # once: UNIQUE does not hold where column_name is NULL, so OR IGNORE would not do
         db.execute(
-            """INSERT OR IGNORE INTO gpkg_extensions
+            """INSERT INTO gpkg_extensions
                (table_name, column_name, extension_name, definition, scope)
-               VALUES (?, NULL, ?, ?, 'write-only')""",
+               SELECT ?, NULL, ?, ?, 'write-only' WHERE NOT EXISTS
+               (SELECT 1 FROM gpkg_extensions WHERE table_name = ? AND extension_name = ?)""",
             (
                 PROVENANCE_TABLE,
                 PROVENANCE_TABLE,
                 "cartgps: provenance of the export as (key, value) text rows: "
                 "cartgps_version, parameters (JSON), input_path, input_sha256, input_format, "
-                "column_mapping (JSON), crs",
+                "column_mapping (JSON), crs, qgis_project",
+                PROVENANCE_TABLE,
+                PROVENANCE_TABLE,
             ),
         )
 
