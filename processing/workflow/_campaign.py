@@ -111,33 +111,27 @@ def run_survey_task(task):
         channels = options.get("emi_channel") or options.get("mag_channel")
         if channels:
             result = process_survey(survey, **options)
-            correction, grids, fits, anomalies, qc = (
-                result.correction,
-                result.grids,
-                result.fits,
-                result.anomalies,
-                result.qc,
-            )
+            correction, grids, fits = result.correction, result.grids, result.fits
+            # the deliverables, as ``cartgps process`` writes them for one survey
+            extra = dict(anomalies=result.anomalies, qc=result.qc, targets=result.targets)
+            extra["coverage_gaps"] = result.coverage.gaps
         else:
+            from ..anomalies import survey_qc
             from ..positioning import correct
 
             keep = ("method", "antenna_height", "antenna_offset", "lag", "lag_distance")
             keep += ("wheelbase", "track_width")
-            from ..anomalies import survey_qc
-
             correction = correct(survey, **{k: v for k, v in options.items() if k in keep})
-            grids, fits, anomalies = {}, None, None
-            qc = survey_qc(survey, correction)
+            grids, fits, extra = {}, None, {"qc": survey_qc(survey, correction)}
         write_geopackage(
             task.out,
             survey,
             correction,
             grids,
             fits,
-            anomalies=anomalies,
             overwrite=task.overwrite,
             parameters={"command": "process", **options},
-            qc=qc,
+            **extra,
         )
     except OutputLocationError:
         raise  # a full or read-only disk stops every survey, not this one: stop the campaign
@@ -157,10 +151,11 @@ def run_survey_task(task):
         method=correction.method,
         track_length_m=float(step.sum()),
         median_shift_m=float(np.median(shift)) if shift.size else np.nan,
-        n_anomalies=0 if anomalies is None else len(anomalies),
+        n_anomalies=len(extra.get("anomalies", ())),
         n_fits=0 if fits is None else len(fits),
         footprint=_footprint(east[ok], north[ok]),
-        qc_failed=", ".join(qc.failed["check"]),
+        n_targets=len(extra.get("targets", ())),
+        qc_failed=", ".join(extra["qc"].failed["check"]),
     )
     return row
 

@@ -273,8 +273,10 @@ def process(survey, plan, *, progress=None):
     """Process a survey as the report notebook does: :func:`process_survey` on ``plan``.
 
     With no channel to fit, only the positions are corrected (no grids, picks or
-    fits). The ``plan.grid_only`` channels are then gridded as process_survey grids
-    (survey-wide level removed, linear interpolation), without picks or fits.
+    fits), and their coverage and QC made. The ``plan.grid_only`` channels are then
+    gridded as process_survey grids (levelled by
+    :func:`processing.anomalies.levelled_readings`, linear interpolation), without
+    picks or fits.
 
     Parameters
     ----------
@@ -288,10 +290,12 @@ def process(survey, plan, *, progress=None):
     -------
     processing.workflow.ProcessResult
         ``parameters`` also holds ``antenna_height``, ``grid_only`` and ``notes``; ``qc``
-        the field QC (:func:`processing.workflow.field_qc`), also without a channel.
+        the field QC (:func:`processing.workflow.field_qc`) and ``coverage`` the coverage,
+        also without a channel.
     """
-    from ..anomalies import grid, remove_level
+    from ..anomalies import grid, levelled_readings
     from ..positioning import correct
+    from ._coverage_step import coverage_inputs, run_coverage
     from ._pipeline import ProcessResult, field_qc, process_survey
 
     arguments = plan.process_arguments()
@@ -308,19 +312,22 @@ def process(survey, plan, *, progress=None):
         parameters = {**arguments, "method": correction.method}
         for name in ("antenna_height", "lag", "lag_distance"):
             parameters.pop(name)
-        qc = field_qc(survey, correction, {})  # the positions' QC, with no channel to measure
+        cover = run_coverage(survey, correction, {}, coverage_inputs(survey, None, None, None))
+        parameters.update(cover.parameters)
+        # the positions' QC, with no channel to measure; the footprint the line spacing's goal
+        qc = field_qc(survey, correction, {}, footprint=cover.parameters["footprint_m"])
         result = ProcessResult(
-            survey, correction, {}, pd.DataFrame(), pd.DataFrame(), parameters, qc
+            survey, correction, {}, pd.DataFrame(), pd.DataFrame(), parameters, qc, cover
         )
     east, north = result.correction.easting, result.correction.northing
     grids = dict(result.grids)
     for channel in plan.grid_only:
-        values = survey.readings(channel)
-        ok = np.isfinite(east) & np.isfinite(north) & np.isfinite(values)
+        clean, _ = levelled_readings(survey, east, north, channel)
+        ok = np.isfinite(clean)
         grids[channel] = grid(
             east[ok],
             north[ok],
-            remove_level(values[ok]),
+            clean[ok],
             spacing=plan.spacing,
             crs=survey.crs,
             channel=channel,
