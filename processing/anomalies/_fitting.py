@@ -16,7 +16,7 @@ from ..dipoles import cancelling, refine_joint
 from ._backfit import backfit_channel, model_near, window
 from ._gridding import grid as make_grid
 from ._grouping import group_labels, join_picks, pick_anomalies
-from ._selection import dedupe, distances_to, fit_position, is_physical, nearest_point
+from ._selection import dedupe, distances_to, fit_position, nearest_point, physical_fits
 from ._settings import settings_or_default
 from ._targets import pick
 from ._weights import data_errors
@@ -184,7 +184,8 @@ def fit_anomalies(
     is fitted jointly and backfitted ``settings.sweeps`` times with the background
     level re-estimated per line (:func:`processing.anomalies.backfit_channel`);
     ``settings.residual_rounds`` times the residual is picked for missed targets, which
-    join their nearest group; fits at a depth bound or within
+    join their nearest group; fits at a depth bound (the shallowest kept when strong,
+    ``physical_fits``) or within
     ``settings.dedupe_distance`` of a stronger one are dropped; last, close fits are
     refitted together (:func:`refit_close`, ``settings.refits_close(kind)``).
 
@@ -272,7 +273,7 @@ def fit_anomalies(
         found = pd.concat([found, more[found.columns.intersection(more.columns)]])
         found = found.reset_index(drop=True)
     points = found[["easting", "northing"]].to_numpy(float)
-    physical = [f for f in state[0] if is_physical(f, settings.depth_bounds)]
+    physical = physical_fits(state[0], height, noise, settings)
     kept = dedupe(physical, height, settings.dedupe_distance)
     if settings.refits_close(kind):
         kept = refit_close(
@@ -288,7 +289,7 @@ def fit_anomalies(
             fit_kwargs=fit_kwargs,
             settings=settings,
         )
-        kept = [f for f in kept if is_physical(f, settings.depth_bounds)]
+        kept = physical_fits(kept, height, noise, settings)
     nearest = [nearest_point(points, fit) for fit in kept]
     groups = found.group_id.to_numpy(int)[nearest] if kept else np.zeros(0, int)
     rows = []

@@ -16,6 +16,7 @@ __all__ = [
     "keep_strong",
     "nearest_point",
     "peak_signal",
+    "physical_fits",
 ]
 
 
@@ -34,28 +35,45 @@ def nearest_point(points, fit):
     return int(np.argmin(distances_to(points, fit)))
 
 
-def is_physical(fit, depth_bounds):
+def is_physical(fit, depth_bounds, *, shallow=False):
     """Whether a fit is physical: depth off its bounds, position and depth constrained.
 
-    ``depth_bounds`` are the (shallowest, deepest) depths (m) the fit was bounded by.
+    ``depth_bounds`` are the (shallowest, deepest) depths (m) the fit was bounded by;
+    with ``shallow``, a fit at the shallowest depth counts as physical too.
     """
     p, sd = fit.parameters, fit.uncertainties
     low, high = depth_bounds
-    at_bound = not (low + 0.01 * low < p["depth"] < high - 0.01 * high)
+    too_shallow = not shallow and p["depth"] <= low + 0.01 * low
+    at_bound = too_shallow or p["depth"] >= high - 0.01 * high
     finite = all(np.isfinite(sd[k]) for k in ("target_easting", "target_northing", "depth"))
     return finite and not at_bound
+
+
+def physical_fits(fits, height, noise, settings):
+    """The physical fits; one at the shallowest depth is kept when it is a clear target.
+
+    Clear: its :func:`peak_signal` (at ``height`` m) reaches the picking threshold,
+    ``settings.n_sigma`` times ``noise``. A strong shallow item that position error or
+    a coil's footprint pulls up against the bound is still there to dig; a tiny dipole
+    fitting a wiggle at the bound is not.
+    """
+    kept = []
+    for fit in fits:
+        strong = np.isfinite(noise) and peak_signal(fit, height) >= settings.n_sigma * noise
+        if is_physical(fit, settings.depth_bounds, shallow=strong):
+            kept.append(fit)
+    return kept
 
 
 def keep_strong(fits, east, north, height, noise, settings):
     """The physical fits whose predicted signal somewhere in the window is clearly above noise.
 
-    Clearly: at least ``settings.min_signal`` times ``noise`` (data units) at one of the
-    window's data (``east``, ``north`` in m, at ``height`` m).
+    Physical: :func:`physical_fits`. Clearly: at least ``settings.min_signal`` times
+    ``noise`` (data units) at one of the window's data (``east``, ``north`` in m, at
+    ``height`` m).
     """
     kept = []
-    for fit in fits:
-        if not is_physical(fit, settings.depth_bounds):
-            continue
+    for fit in physical_fits(fits, height, noise, settings):
         peak = np.max(np.abs(fit.predict(east, north, np.full(east.shape, float(height)))))
         if np.isfinite(noise) and peak < settings.min_signal * noise:
             continue

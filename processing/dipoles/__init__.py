@@ -22,7 +22,7 @@ from ._forward import (
 from ._gates import GateFit, decay_rate, fit_gates
 from ._joint import refine_joint
 from ._linear import TENSOR_ENTRIES, axisymmetric, best_tensor, mag_design, tensor_design
-from ._multi import CRITERIA, cancelling, fit_multi, fit_seeded
+from ._multi import CRITERIA, cancelling, effective_size, fit_multi, fit_seeded
 from ._results import DipoleFit, MultiDipoleFit
 from ._search import SEARCH_DEPTHS, candidates, joint_positions
 from ._single import DEPTH_BOUNDS, fit_emi, fit_emi_grid, fit_mag, fit_mag_grid
@@ -56,6 +56,7 @@ __all__ = [
     "fit_mag_grid",
     "fit_multi",
     "fit_seeded",
+    "effective_size",
     "refine_joint",
     "GateFit",
     "decay_rate",

@@ -25,7 +25,14 @@ from ._single import (
     strike_guess,
 )
 
-__all__ = ["CANCELLING_RATIO", "CRITERIA", "cancelling", "fit_multi", "fit_seeded"]
+__all__ = [
+    "CANCELLING_RATIO",
+    "CRITERIA",
+    "cancelling",
+    "effective_size",
+    "fit_multi",
+    "fit_seeded",
+]
 
 
 #: Model-selection criteria of :func:`fit_multi`.
@@ -335,15 +342,32 @@ def fit_seeded(
             "aic": log_term + 2.0 * k,
             "n_parameters": k,
             "cancelling": cancelling(dipoles, *flat, data),
+            "ss_res": ss_res,
+            "n_effective": effective_size(result.fun),
         }
         return problem.expand(result.x), dipoles, row
 
     def better(small, large):
-        """Whether the larger model earns its extra dipole."""
+        """Whether the larger model earns its extra dipole.
+
+        The criterion counts the larger model's residual as ``n_effective`` independent
+        data: a dipole that only soaks up a misfit correlated along track (a position
+        error, a wandering background) leaves it correlated and earns little, one that
+        fits a second target leaves noise.
+        """
         if large["cancelling"] != small["cancelling"]:
             return small["cancelling"]  # the model without a cancelling pair
+        m = large["n_effective"]
+        penalty = math.log(m) if criterion == "bic" else 2.0
+
+        def score(row):
+            return (
+                m * math.log(max(row["ss_res"] / n, np.finfo(float).tiny))
+                + row["n_parameters"] * penalty
+            )
+
         return (
-            large[criterion] < small[criterion]
+            score(large) < score(small)
             and small["misfit"] - large["misfit"] >= min_improvement * spread
         )
 
@@ -388,6 +412,31 @@ def fit_seeded(
         criterion=criterion,
         fits=fits,
     )
+
+
+def effective_size(residual):
+    """Independent data a residual series is worth, from its lag-one autocorrelation ρ.
+
+    ``n (1 - ρ) / (1 + ρ)`` for an AR(1) series (ρ > 0), at least 2 and at most ``n``;
+    the residual in the data's order (readings along track).
+
+    Examples
+    --------
+    >>> effective_size(np.random.default_rng(0).normal(size=1000)) > 900
+    True
+    >>> round(effective_size(np.sin(np.linspace(0, 20, 1000))))
+    2
+    """
+    r = np.asarray(residual, float)
+    r = r[np.isfinite(r)] - np.mean(r[np.isfinite(r)])
+    n = r.size
+    denominator = float(r @ r)
+    if n < 3 or denominator <= 0:
+        return float(max(n, 1))
+    rho = float(r[1:] @ r[:-1]) / denominator
+    if rho <= 0:
+        return float(n)
+    return float(min(n, max(2.0, n * (1.0 - rho) / (1.0 + rho))))
 
 
 def _energy(flat, fit):

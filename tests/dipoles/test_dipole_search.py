@@ -290,3 +290,31 @@ def test_refine_joint_search_recovers_a_pair_a_local_refinement_cannot():
     assert error(local) > 0.1
     assert error(searched) < 0.01
     assert searched[0].misfit < 1e-3 * local[0].misfit
+
+
+def test_noise_correlated_along_track_does_not_earn_a_second_dipole():
+    """One target under wandering (AR(1)) noise: BIC counting the residual as independent
+    data added a dipole to soak up the wander in 7 of 12 windows; counting its effective
+    size (``effective_size``) it keeps one in at least 9."""
+    from scipy.signal import lfilter
+
+    from processing.dipoles import effective_size, fit_seeded
+
+    xs = np.arange(-1.2, 1.2, 0.05)
+    east = np.tile(xs, 3)
+    north = np.repeat([-0.5, 0.0, 0.5], xs.size)
+    target = dict(target_easting=0.05, target_northing=0.1, depth=0.3, m1=0.5, m2=2.0,
+                  axis_inclination=20.0, axis_azimuth=60.0)  # fmt: skip
+    signal = emi_response(east, north, 0.4, **target)
+    single = 0
+    for seed in range(12):
+        rng = np.random.default_rng(seed)
+        wander = lfilter(
+            [1.0], [1.0, -0.95], rng.normal(0.0, 0.5 * np.sqrt(1 - 0.95**2), xs.size * 3)
+        )
+        assert effective_size(wander) < 0.2 * wander.size
+        result = fit_seeded("emi", east, north, np.full(east.size, 0.4), signal + wander,
+                            [(0.0, 0.0)], max_extra=1, noise=np.full(east.size, 0.5),
+                            bounds={"depth": (0.05, 3.0)})  # fmt: skip
+        single += result.n_dipoles == 1
+    assert single >= 9
