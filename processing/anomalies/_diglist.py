@@ -218,12 +218,23 @@ def _toi(row):
 
 
 def _latlon(easting, northing, crs):
-    """WGS 84 latitude and longitude (degrees) of survey-CRS points."""
-    if crs is None or len(easting) == 0:
-        return np.full(len(easting), np.nan), np.full(len(easting), np.nan)
-    from pyproj import Transformer
+    """WGS 84 latitude and longitude (degrees) of survey-CRS points.
 
-    to_wgs84 = Transformer.from_crs(crs, "EPSG:4326", always_xy=True)
+    NaN where the CRS has no datum to reach WGS 84 from (a local engineering grid, as a
+    file without ``--crs`` in site metres gets): such a list is in site metres only.
+    """
+    nothing = np.full(len(easting), np.nan), np.full(len(easting), np.nan)
+    if crs is None or len(easting) == 0:
+        return nothing
+    from pyproj import CRS, Transformer
+    from pyproj.exceptions import ProjError
+
+    if CRS.from_user_input(crs).geodetic_crs is None:
+        return nothing
+    try:
+        to_wgs84 = Transformer.from_crs(crs, "EPSG:4326", always_xy=True)
+    except ProjError:
+        return nothing
     lon, lat = to_wgs84.transform(np.asarray(easting, float), np.asarray(northing, float))
     return np.asarray(lat, float), np.asarray(lon, float)
 

@@ -152,6 +152,17 @@ def test_latlon_is_pyproj_of_the_position():
     assert table.crs[0] == "EPSG:32616"
 
 
+def test_a_local_site_grid_lists_site_metres_and_no_latlon():
+    """A file in site metres without --crs gets a local grid with no datum: the list is
+    made (it raised pyproj's ProjError), in site metres, latitude/longitude NaN."""
+    from processing.crs import LOCAL_CRS_WKT
+
+    table = dig_list(_fits([("emi", 100.0, 200.0, 0.5, 5.0, 100.0)]), model=MODEL,
+                     crs=LOCAL_CRS_WKT)  # fmt: skip
+    assert table.easting_m[0] == pytest.approx(100.0, abs=0.5)
+    assert np.isnan(table.latitude[0]) and np.isnan(table.longitude[0])
+
+
 def _window(step=0.05, spacing=0.25, half=1.2):
     along = np.arange(-half, half + 1e-9, step)
     e, n = np.meshgrid(along, np.arange(-half, half + 1e-9, spacing))
