@@ -366,8 +366,8 @@ def _cmd_process(args):
     print(
         f"{survey.source}: {len(survey)} rows, corrected with {result.correction.method}; "
         f"{_roles_and_tilt(survey, result.correction)}{_latency_text(result.correction)}; "
-        f"{len(result.anomalies)} anomalies, {len(result.fits)} dipole fits, "
-        f"{len(result.targets)} targets; {coverage_text(result.parameters)}; wrote {out}"
+        f"{len(result.anomalies)} anomalies, {len(result.fits)} dipole fits; "
+        f"{coverage_text(result.parameters)}; {len(result.targets)} targets; wrote {out}"
     )
     summary, failures = qc_summary(result.qc)  # a QC fail is no error: the exit status stays 0
     print(summary)

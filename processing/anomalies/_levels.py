@@ -176,11 +176,13 @@ def levelled_readings(survey, easting, northing, channel, *, settings=None):
     """A channel's readings with the background level removed, and its noise.
 
     The first step of every channel in :func:`processing.workflow.process_survey`
-    and in the gridding and dipole panels. The level runs along each line, and each
-    sensor of an array (:func:`level_groups`): a sigma-clipped running median over
-    ``settings.level_length`` metres (:func:`running_level`), which follows an
-    instrument's drift yet leaves anomalies shorter than half that length whole. The
-    fits re-estimate it from their residual (:func:`processing.anomalies.fit_anomalies`).
+    and in the gridding and dipole panels. The level runs along each sensor's readings
+    in recorded order (a towed array's coils sit at levels of their own): a
+    sigma-clipped running median over ``settings.level_length`` metres
+    (:func:`running_level`), which follows an instrument's drift yet leaves anomalies
+    shorter than half that length whole. The fits then re-estimate it along each line
+    and sensor (:func:`level_groups`) from their residual
+    (:func:`processing.anomalies.fit_anomalies`).
 
     Parameters
     ----------
@@ -198,19 +200,22 @@ def levelled_readings(survey, easting, northing, channel, *, settings=None):
     clean : ndarray
         Readings minus the level (mV or nT), NaN where the reading or position is missing.
     noise : float
-        Noise standard deviation (mV or nT): the larger of the instrument's, from
-        along-track second differences (:func:`processing.anomalies.noise_level`),
-        and the levelled background's robust spread, which also holds slow wander
-        (correlated noise, geology) that second differences do not see.
+        Instrument noise standard deviation (mV or nT), from along-track second
+        differences of the usable readings (:func:`processing.anomalies.noise_level`).
+        Slow wander (correlated noise, geology) is not in it: the levelled data's spread
+        would hold it, but over a small dense survey that spread is the anomalies'
+        (tens of times the noise); the fits' model selection counts it instead
+        (:func:`processing.dipoles.effective_size`).
     """
     settings = settings_or_default(settings)
     values = survey.readings(channel)
     ok = np.isfinite(easting) & np.isfinite(northing) & np.isfinite(values)
     clean = np.full(values.shape, np.nan)
-    groups = level_groups(survey)
-    labels = None if groups is None else groups[ok]
+    # per sensor, along the recorded order across lines: over a short line dense with
+    # anomalies the line's own readings hold too little background for its level; the
+    # fits take each line's from their residual
+    sensor = survey.get("sensor")
+    labels = None if sensor is None else np.asarray(sensor).astype(str)[ok]
     window = level_window(easting[ok], northing[ok], settings.level_length, labels)
     clean[ok] = remove_level(values[ok], line=labels, window=window)
-    spread = background_level(clean[ok])[1]
-    measured = [x for x in (noise_level(values[ok]), spread) if np.isfinite(x)]
-    return clean, float(max(measured)) if measured else float("nan")
+    return clean, noise_level(values[ok])

@@ -50,16 +50,21 @@ def is_physical(fit, depth_bounds, *, shallow=False):
 
 
 def physical_fits(fits, height, noise, settings):
-    """The physical fits; one at the shallowest depth is kept when it is a clear target.
+    """The physical fits; an EMI one at the shallowest depth is kept when it is a clear target.
 
     Clear: its :func:`peak_signal` (at ``height`` m) reaches the picking threshold,
-    ``settings.n_sigma`` times ``noise``. A strong shallow item that position error or
-    a coil's footprint pulls up against the bound is still there to dig; a tiny dipole
-    fitting a wiggle at the bound is not.
+    ``settings.n_sigma`` times ``noise``. A strong shallow item that position error or a
+    coil's footprint pulls up against the bound is still there to dig; a tiny dipole
+    fitting a wiggle at the bound is not. Magnetic fits at the bound are dropped: there a
+    shallow dipole is what fits a position error's misfit of a broad anomaly.
     """
     kept = []
     for fit in fits:
-        strong = np.isfinite(noise) and peak_signal(fit, height) >= settings.n_sigma * noise
+        strong = (
+            fit.kind == "emi"
+            and np.isfinite(noise)
+            and peak_signal(fit, height) >= settings.n_sigma * noise
+        )
         if is_physical(fit, settings.depth_bounds, shallow=strong):
             kept.append(fit)
     return kept

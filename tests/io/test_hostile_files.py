@@ -110,13 +110,15 @@ def test_read_only_output_folder_is_one_message_before_the_work(mounts, survey, 
     folder = mounts("readonly", "size=1m")
     (folder / "campaign").mkdir()  # a campaign folder made before the disk turned read-only
     subprocess.run(["mount", "-o", "remount,ro", str(folder)], check=True)
-    started = time.perf_counter()
     result = run(*WRITES[command](survey, folder))
-    elapsed = time.perf_counter() - started
     line = one_clean_message(result, str(folder), "read-only")
     assert "partial" not in line
     if command == "process":
-        assert elapsed < 8, "the folder is checked before the work, not after"
+        # before the work, not after it: with the progress bar on, it never started
+        shown_env = {k: v for k, v in QUIET.items() if k != "TQDM_DISABLE"}
+        shown = run(*WRITES[command](survey, folder), env=shown_env)
+        assert shown.returncode == 2
+        assert not re.search(r"^cartgps:\s+\d+%", shown.stderr, re.M), shown.stderr
     assert list(survey.parent.iterdir()) == [survey]
 
 
