@@ -13,7 +13,6 @@ from processing.anomalies import (
     level_groups,
     level_window,
     levelled_readings,
-    noise_level,
     remove_level,
     running_level,
 )
@@ -82,18 +81,18 @@ def test_each_sensor_of_an_array_is_levelled_on_its_own():
     assert abs(np.median(old[(table.sensor == "0").to_numpy()])) > 1.5
 
 
-def test_the_noise_holds_slow_wander_second_differences_miss():
+def test_the_noise_stays_the_instruments_over_dense_anomalies():
+    """Anomalies covering most of a short survey: the levelled data's spread there is
+    theirs (tens of times the noise), so the noise is taken from second differences only."""
     rng = np.random.default_rng(8)
-    n = 4000
-    wander = np.zeros(n)
-    for i in range(1, n):  # AR(1), sd 0.6 mV, correlation 0.95 from reading to reading
-        wander[i] = 0.95 * wander[i - 1] + rng.normal(0.0, 0.6 * np.sqrt(1 - 0.95**2))
-    values = wander + rng.normal(0.0, 0.1, n)
-    fixes = pd.DataFrame({"easting": np.arange(n) * 0.1, "northing": 0.0, "has_fix": True})
+    x = np.arange(1200) * 0.05  # 60 m of readings, an anomaly every 2 m
+    values = sum(30.0 * np.exp(-((x - c) ** 2) / 0.5) for c in np.arange(1.0, 60, 2.0))
+    values = values + rng.normal(0.0, 0.2, x.size)
+    fixes = pd.DataFrame({"easting": x, "northing": 0.0, "has_fix": True})
     survey = Survey(fixes, table=pd.DataFrame({"EM": values}), crs="EPSG:32616")
-    _, noise = levelled_readings(survey, survey.easting, survey.northing, "EM")
-    assert noise_level(values) < 0.25  # the instrument's white noise only
-    assert noise > 0.4  # what a pick threshold must clear
+    clean, noise = levelled_readings(survey, survey.easting, survey.northing, "EM")
+    assert noise == pytest.approx(0.2, rel=0.25)
+    assert np.std(clean) > 20 * noise  # what a spread-based noise would have taken
 
 
 @pytest.mark.slow
