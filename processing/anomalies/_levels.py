@@ -109,16 +109,24 @@ def running_level(values, window, n_clip=3.0, rounds=3):
         first, last = (np.nanmedian(e) if np.isfinite(e).any() else np.nanmedian(raw) for e in ends)
         raw = np.r_[2 * first - raw[pad:0:-1], raw, 2 * last - raw[-2 : -pad - 2 : -1]]
     v = pd.Series(raw)
-    least = max(3, window // 4)
+    # a window longer than the line: the median of what there is
+    least = max(1, min(max(3, window // 4), int(np.isfinite(raw).sum())))
     level = v.rolling(window, center=True, min_periods=least).median()
     for _ in range(rounds):
         residual = v - level
+        if not np.isfinite(residual).any():
+            break
         spread = 1.4826 * float(np.nanmedian(np.abs(residual - np.nanmedian(residual))))
         if not spread > 0:
             break
         kept = v.where(np.abs(residual) <= n_clip * spread)
-        level = kept.rolling(window, center=True, min_periods=least).median()
-    level = level.interpolate(limit_direction="both").to_numpy()
+        clipped = kept.rolling(window, center=True, min_periods=least).median()
+        if clipped.isna().all():  # the clipping left too few readings anywhere
+            break
+        level = clipped
+    # cells no window could take (gaps the clipping left): between their neighbours
+    level = level.interpolate(limit_direction="both").fillna(float(np.nanmedian(raw)))
+    level = level.to_numpy()
     return level[pad : level.size - pad]
 
 

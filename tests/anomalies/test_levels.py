@@ -122,3 +122,13 @@ def test_a_simulated_verification_strip_fits_every_seed_the_array_passes_over(tm
         fits.target_northing.to_numpy()[:, None] - strip.items.northing.to_numpy()[None],
     ).min(axis=1)
     assert nearest_seed.max() < 1.0, nearest_seed.round(2)
+
+
+def test_a_line_shorter_than_the_window_takes_its_own_median():
+    """Fewer readings than a quarter window (a short line, a few gates' rows): the level is
+    the line's median, not NaN (it raised numpy's All-NaN warning inside the fits)."""
+    values = np.r_[np.arange(60.0), np.nan]
+    level = running_level(values, 301)
+    assert np.all(level == 29.5)
+    clean = remove_level(values, line=np.zeros(values.size), window=301)
+    assert clean[0] == -29.5 and np.isnan(clean[-1])
