@@ -201,14 +201,15 @@ def test_embedded_project_opens_every_layer_styled_and_the_grids_in_colour(
     assert noise == [] and report["messages"] == []
     assert read_geopackage(out).metadata["qgis_project"] == "survey"
     grids = ["grid_em61", "grid_mag"]
-    assert report["order"] == [t for t in PROJECT_LAYER_ORDER if t in VECTOR_LAYERS] + grids
+    vectors = (*VECTOR_LAYERS, "coverage_gaps")  # the gaps layer: process writes it too
+    assert report["order"] == [t for t in PROJECT_LAYER_ORDER if t in vectors] + grids
     assert report["visible"] == report["order"][:-1]  # opaque grids: the first one shown
     assert report["crs"] == "EPSG:32616" and report["title"].startswith("survey: ")
     layers = report["layers"]
     for name, info in layers.items():
         assert info["valid"] and info["crs"] == "EPSG:32616", (name, info)
         assert str(moved) in info["source"], info["source"]
-    for name in VECTOR_LAYERS:
+    for name in vectors:
         assert layers[name]["same_as_layer_styles"], name  # the layer_styles default, as is
     assert layers["dipole_fits"]["labels"] is True
     assert layers["fixes"]["renderer_attribute"] == "motion_state"
