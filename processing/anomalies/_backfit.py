@@ -79,6 +79,7 @@ def backfit_channel(
     sweeps,
     settings,
     line=None,
+    running_level=False,
     start=((), 0.0),
 ):
     """Fit every pick group, backfitting the groups and the background level in turn.
@@ -92,9 +93,9 @@ def backfit_channel(
     re-estimates the background level from what all the fits leave (the level first
     removed is lifted by dense anomalies).
 
-    The level is re-estimated along each line when ``line`` labels are given (drift
-    between and along lines, :func:`processing.anomalies.remove_level` over
-    ``settings.level_length``), from the residual: over dense anomalies a line's raw
+    The level is re-estimated per line when ``line`` labels are given (drift between
+    lines; with ``running_level``, along each line too, over ``settings.level_length``:
+    :func:`processing.anomalies.remove_level`), from the residual: over dense anomalies a line's raw
     readings hold too little background for its level, its residual does not.
 
     ``start`` is (fits, level) of an earlier call: its fits join the group of their
@@ -153,6 +154,8 @@ def backfit_channel(
             clean[index] - level[index] - model_near(everything, east, north, height, index, reach)
         )
         labels_of_line = None if line is None else np.asarray(line)[index]
-        run = level_window(east[index], north[index], settings.level_length, labels_of_line)
+        run = None  # one level per line, or one running along it (a towed array's)
+        if running_level:
+            run = level_window(east[index], north[index], settings.level_length, labels_of_line)
         level[index] += residual - remove_level(residual, line=labels_of_line, window=run)
     return [f for group in fits.values() for f in group], level

@@ -171,6 +171,7 @@ def fit_anomalies(
     *,
     height,
     line=None,
+    running_level=False,
     field_inclination=None,
     field_declination=None,
     settings=None,
@@ -206,6 +207,8 @@ def fit_anomalies(
         Sensor height above the ground (m).
     line : array_like, optional
         Line label per row, for the per-line level.
+    running_level : bool
+        Whether that level also runs along each line (a towed array's sensors drift).
     field_inclination, field_declination : float, optional
         Earth's field direction (degrees), for a magnetic channel.
     settings : AnomalySettings, optional
@@ -253,6 +256,7 @@ def fit_anomalies(
             sweeps=settings.sweeps if round_ == 0 else 1,
             settings=settings,
             line=line,
+            running_level=running_level,
             start=state,
         )
         if round_ == settings.residual_rounds:

@@ -124,7 +124,12 @@ def refit_gates(survey, fitted, east, north, *, gates, times, height, spacing, s
         residual = clean[index] - level[index]
         residual -= _models_near(gate_fits, east, north, height, index, reach, n_gates)
         labels = None if line is None else np.asarray(line)[index]
-        run = level_window(east[index], north[index], settings.level_length, labels)
+        running = survey.get("sensor") is not None  # a towed array's sensors drift
+        run = (
+            level_window(east[index], north[index], settings.level_length, labels)
+            if running
+            else None
+        )
         for k in range(n_gates):
             change = residual[:, k] - remove_level(residual[:, k], line=labels, window=run)
             level[index, k] += change

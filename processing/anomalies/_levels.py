@@ -184,13 +184,13 @@ def levelled_readings(survey, easting, northing, channel, *, settings=None):
     """A channel's readings with the background level removed, and its noise.
 
     The first step of every channel in :func:`processing.workflow.process_survey`
-    and in the gridding and dipole panels. The level runs along each sensor's readings
-    in recorded order (a towed array's coils sit at levels of their own): a
-    sigma-clipped running median over ``settings.level_length`` metres
-    (:func:`running_level`), which follows an instrument's drift yet leaves anomalies
-    shorter than half that length whole. The fits then re-estimate it along each line
-    and sensor (:func:`level_groups`) from their residual
-    (:func:`processing.anomalies.fit_anomalies`).
+    and in the gridding and dipole panels. One sensor: the survey-wide sigma-clipped
+    level (:func:`remove_level`). A towed array (a ``sensor`` role): each sensor's own,
+    running along its readings in recorded order (its coils sit at levels of their own
+    and drift), a sigma-clipped running median over ``settings.level_length`` metres
+    (:func:`running_level`) that leaves anomalies shorter than half that length whole.
+    The fits then re-estimate the level per line (and sensor, :func:`level_groups`) from
+    their residual (:func:`processing.anomalies.fit_anomalies`).
 
     Parameters
     ----------
@@ -219,11 +219,16 @@ def levelled_readings(survey, easting, northing, channel, *, settings=None):
     values = survey.readings(channel)
     ok = np.isfinite(easting) & np.isfinite(northing) & np.isfinite(values)
     clean = np.full(values.shape, np.nan)
-    # per sensor, along the recorded order across lines: over a short line dense with
-    # anomalies the line's own readings hold too little background for its level; the
-    # fits take each line's from their residual
     sensor = survey.get("sensor")
-    labels = None if sensor is None else np.asarray(sensor).astype(str)[ok]
+    if sensor is None:
+        # one sensor: the survey-wide level; over a short survey dense with anomalies a
+        # running level would follow their tails (it cost simulated surveys a third of
+        # their targets), and the fits take each line's level from their residual
+        clean[ok] = remove_level(values[ok])
+        return clean, noise_level(values[ok])
+    # a towed array: each sensor along its recorded order, across lines (a short line
+    # dense with anomalies holds too little background for a level of its own)
+    labels = np.asarray(sensor).astype(str)[ok]
     window = level_window(easting[ok], northing[ok], settings.level_length, labels)
     clean[ok] = remove_level(values[ok], line=labels, window=window)
     return clean, noise_level(values[ok])

@@ -165,6 +165,7 @@ def _fit_channels(survey, correction, sensors, settings, report, span=(0.2, 1.0)
             grid,
             height=height,
             line=level_groups(survey),
+            running_level=survey.get("sensor") is not None,
             field_inclination=sensors["field_inclination"],
             field_declination=sensors["field_declination"],
             settings=settings,
