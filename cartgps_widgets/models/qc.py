@@ -4,6 +4,8 @@ from __future__ import annotations
 
 from traitlets import Any, Float, List, Unicode, validate
 
+from processing.anomalies import DEFAULT_FOOTPRINT
+
 from .base import PanelModel
 
 __all__ = ["QCModel"]
@@ -17,9 +19,9 @@ class QCModel(PanelModel):
 
     Traits
     ------
-    footprint : float or None
-        The sensor's swath width across track (m): the line-spacing threshold; None: the
-        instrument's (:func:`processing.anomalies.default_footprint`).
+    footprint : float
+        The sensor's swath width across track (m): the line-spacing threshold; it starts
+        at :data:`processing.anomalies.DEFAULT_FOOTPRINT` (a text box holds a number).
     settings_path : str
         A QC settings file (TOML, :func:`processing.anomalies.read_qc_settings`); empty: the
         default objectives.
@@ -43,7 +45,7 @@ class QCModel(PanelModel):
 
     depends_on = ("survey", "correction", "grids")
 
-    footprint = Float(None, allow_none=True)
+    footprint = Float(DEFAULT_FOOTPRINT)
     settings_path = Unicode("")
     qc = Any(None, allow_none=True)
     table = Any(None, allow_none=True)
@@ -54,7 +56,7 @@ class QCModel(PanelModel):
         from processing.errors import ValueRangeError
 
         value = proposal["value"]
-        if value is not None and not value > 0:
+        if not value > 0:
             raise ValueRangeError(
                 f"footprint must be > 0 m, got {value!r}",
                 fix="give the sensor's swath width across track in metres (e.g. 1.0)",
