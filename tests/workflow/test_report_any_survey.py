@@ -172,7 +172,9 @@ def test_report_minimum_parameters_without_channels(tmp_path):
     summary = json.loads((out / "summary.json").read_text())
     assert summary["fits"] == [] and summary["anomalies"] == 0
     # the positions' field QC is drawn and recorded even without a channel
-    assert set(summary["files"]["figures"]) == {"tracks.png", "segmentation.png", "qc_spacing.png"}
+    # the positions' own figures: no grid, picks or fits; the coverage of the track
+    expected = {"tracks.png", "segmentation.png", "qc_spacing.png", "coverage.png"}
+    assert set(summary["files"]["figures"]) == expected
     assert summary["segments"]  # the motion is reported
     back = processing.io.read_geopackage(out / "positions_only.gpkg")
     assert back.metadata["qc"] == summary["qc"]
