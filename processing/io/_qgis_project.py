@@ -308,7 +308,7 @@ def write_qgis_project(path, file_name, crs, *, name, source=None, grids=()):
     ...            crs="EPSG:32616", roles={"easting": "E", "northing": "N"})
     >>> out = write_geopackage(pathlib.Path(tempfile.mkdtemp()) / "s.gpkg", s, correct(s, "raw"))
     >>> [table for table, kind in project_layers(out)][:3]
-    ['dipole_fits', 'anomalies', 'track_corrected']
+    ['targets', 'dipole_fits', 'anomalies']
     >>> "<layername>fixes</layername>" in read_qgis_project(out, "s")
     True
     """
