@@ -108,8 +108,10 @@ def test_targets_fitted_where_the_offset_sensors_saw_them(case):
         good, bad = misses(told, sim.targets, kind), misses(untold, sim.targets, kind)
         # told where the sensor was: every target within the acceptance tolerance
         assert within(good).all(), (name, channel, good.round(3))
-        # not told: the fits miss, by about the offset (the passes disagree by twice it)
-        assert np.median(bad[:, 0]) > 0.5 * size, (name, channel, bad.round(3))
+        # not told: the fits miss (the passes disagree by twice the offset; since the BIC
+        # counts the residual's effective size, one dipole between the passes is fitted
+        # more often than one per pass, so the miss is a third of the offset or more)
+        assert np.median(bad[:, 0]) > 0.3 * size, (name, channel, bad.round(3))
         assert np.median(good[:, 0]) < 0.1 * np.median(bad[:, 0]), (name, good, bad)
 
 
