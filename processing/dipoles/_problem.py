@@ -199,10 +199,26 @@ def least_squares_from(origin, fun, x0, jac, bounds=None, **options):
     return result
 
 
-def multistart(problem, starts, lower, upper):
-    """Fit from every start by variable projection; polish the best on the full problem.
+#: Early exit of :func:`multistart`: once this many starts have reached the lowest cost
+#: found (within :data:`AGREE_TOLERANCE`), the remaining optional (random) starts are
+#: not run.
+AGREE_STARTS = 3
+
+
+#: Relative cost difference (of the first stage, which stops at ``ftol=1e-6``) within
+#: which two starts count as agreeing on the minimum.
+AGREE_TOLERANCE = 1e-4
+
+
+def multistart(problem, starts, lower, upper, *, required=None):
+    """Fit from the starts by variable projection; polish the best on the full problem.
 
     Returns the polished least-squares result and the number of starts run.
+
+    The first ``required`` starts (all when None) always run; the others (random
+    ones) run in order until :data:`AGREE_STARTS` starts agree on the lowest cost
+    (to :data:`AGREE_TOLERANCE`): more random starts then rarely find a lower
+    minimum (``benchmarks/bench_fit_accuracy.py`` measures how rarely).
 
     Stage 1 runs Levenberg-Marquardt (MINPACK, a few times cheaper per iteration
     than the bounded solvers on problems this small) on the projected problem
@@ -213,6 +229,7 @@ def multistart(problem, starts, lower, upper):
     Jacobian for the covariance.
     """
     best, best_cost, count = None, np.inf, 0
+    costs = []
 
     def run(start):
         nonlocal best, best_cost, count
@@ -230,10 +247,19 @@ def multistart(problem, starts, lower, upper):
             gtol=1e-6,
             max_nfev=50,
         )
-        if np.isfinite(result.cost) and result.cost < best_cost:
-            best, best_cost = result.x, result.cost
+        if np.isfinite(result.cost):
+            costs.append(float(result.cost))
+            if result.cost < best_cost:
+                best, best_cost = result.x, result.cost
 
-    for start in starts:
+    def agreed():
+        limit = best_cost * (1.0 + AGREE_TOLERANCE) + 1e-300
+        return sum(c <= limit for c in costs) >= AGREE_STARTS
+
+    required = len(starts) if required is None else required
+    for index, start in enumerate(starts):
+        if index >= required and agreed():
+            break
         run(start)
     if best is None:
         best = problem.to_projected(np.clip(starts[0], lower, upper))

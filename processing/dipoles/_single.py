@@ -323,7 +323,7 @@ def _fit(
     index = _peak(kind, flat, data)
     centre = (fixed[0], fixed[1]) if fixed else (flat[0][index], flat[1][index])
     starts[:0] = search_starts(kind, flat, data, weights, centre, lower, upper, direction, fixed)
-    result, count = multistart(problem, starts, lower, upper)
+    result, count = multistart(problem, starts, lower, upper, required=len(starts) - n_starts)
     fits, _ = summarise(problem, result, count, noise is not None, field_angles)
     return fits[0]
 

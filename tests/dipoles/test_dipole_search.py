@@ -290,3 +290,52 @@ def test_refine_joint_search_recovers_a_pair_a_local_refinement_cannot():
     assert error(local) > 0.1
     assert error(searched) < 0.01
     assert searched[0].misfit < 1e-3 * local[0].misfit
+
+
+def central_differences(function, u, step=1e-6):
+    """Jacobian of ``function`` at ``u`` by central differences (the reference)."""
+    columns = []
+    for k in range(u.size):
+        du = np.zeros(u.size)
+        du[k] = step
+        columns.append((function(u + du) - function(u - du)) / (2 * step))
+    return np.column_stack(columns)
+
+
+@pytest.mark.parametrize("kind", ["emi", "mag"])
+@pytest.mark.parametrize("count", [1, 2])
+def test_positions_jacobian_matches_finite_differences(kind, count):
+    """The analytic variable-projection Jacobian of the position search (Golub-Pereyra)."""
+    from processing.dipoles._search import PositionsProblem
+
+    e, n = cart_patch()
+    up = np.full(e.size, 0.4)
+    rng = np.random.default_rng(5)
+    direction = field_direction(*FIELD)
+    data = rng.normal(size=e.size)  # a residual far from zero: the second term counts
+    for truth in list(random_emi_targets(count, seed=11)):
+        if kind == "emi":
+            data = data + emi_response(e, n, up, **truth)
+        else:
+            position = {k: truth[k] for k in ("target_easting", "target_northing", "depth")}
+            data = data + 30 * mag_anomaly(
+                e, n, up, moment=rng.normal(size=3), field_inclination=FIELD[0],
+                field_declination=FIELD[1], **position,
+            )  # fmt: skip
+    weights = rng.uniform(0.5, 2.0, e.size)
+    problem = PositionsProblem(
+        kind, e, n, up, data, weights, None if kind == "emi" else direction, (0.01, 10.0)
+    )
+    for _ in range(3):
+        u = np.column_stack(
+            [rng.uniform(-0.5, 0.5, (count, 2)), np.log(rng.uniform(0.3, 1.2, count))]
+        ).ravel()
+        analytic = problem.jacobian(u).copy()
+        reference = central_differences(lambda v: problem.residual(v).copy(), u)
+        scale = np.abs(reference).max()
+        np.testing.assert_allclose(analytic, reference, atol=1e-5 * scale)
+        # and the residual is the variable-projection one: data minus its best linear fit
+        design, coef = problem.linear(problem.targets_of(u))
+        np.testing.assert_allclose(
+            problem.residual(u), (design @ coef - data) * weights, atol=1e-9 * np.abs(data).max()
+        )
