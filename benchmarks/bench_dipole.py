@@ -10,10 +10,12 @@ Run: ``.venv/bin/python benchmarks/bench_dipole.py``
 2. One 10-start EMI fit and one 10-start magnetic fit on a typical anomaly patch
    (5 passes 0.5 m apart, 0.05 m samples over 4 m: 400 points, mild noise).
 
-Times are the median of several repeats after a warm-up call (JIT compilation
-excluded); the machine may be shared, so the median is the figure to quote.
+Times are the best and the median of many repeats after a warm-up call (JIT
+compilation excluded), the forward models timed in turns; the machine may be shared
+(the load average is printed), so the ratios are of the best times.
 """
 
+import os
 import statistics
 import time
 
@@ -35,8 +37,33 @@ def timed(function, repeats):
     return statistics.median(times), min(times)
 
 
-def forward_benchmark(repeats=30):
+def interleaved(functions, rounds, per_round=5):
+    """Best and median time of each function, timed in turns so load hits all alike.
+
+    On a loaded machine a parallel region waits for its slowest thread (a time slice
+    when another process holds a core), so only the best of many repeats measures
+    the code; the median measures the machine.
+    """
+    for function in functions.values():
+        function()  # warm-up: JIT compilation and caches
+    times = {name: [] for name in functions}
+    for _ in range(rounds):
+        for name, function in functions.items():
+            for _ in range(per_round):
+                start = time.perf_counter()
+                function()
+                times[name].append(time.perf_counter() - start)
+    return {name: (statistics.median(t), min(t)) for name, t in times.items()}
+
+
+def load():
+    """The 1-minute load average and the core count, as ``uptime`` and ``nproc`` give them."""
+    return f"load average {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores"
+
+
+def forward_benchmark(rounds=40):
     import harmonica as hm
+    import numba
 
     rng = np.random.default_rng(0)
     east = rng.uniform(-10, 10, N_POINTS)
@@ -62,8 +89,6 @@ def forward_benchmark(repeats=30):
 
     def ours_one_thread():
         # the same fused kernel on one numba thread: the serial figure, through the public API
-        import numba
-
         threads = numba.get_num_threads()
         numba.set_num_threads(1)
         try:
@@ -71,35 +96,40 @@ def forward_benchmark(repeats=30):
         finally:
             numba.set_num_threads(threads)
 
+    def emi():
+        return dipoles.emi_response(
+            east, north, up, m1=10.0, m2=30.0, axis_inclination=-30.0, axis_azimuth=70.0, **target
+        )
+
     reference = harmonica_total(True)
     np.testing.assert_allclose(ours(), reference, rtol=1e-7, atol=1e-7 * np.abs(reference).max())
-
-    results = {
-        "harmonica serial (b + projection)": timed(lambda: harmonica_total(False), repeats),
-        "harmonica parallel (b + projection)": timed(lambda: harmonica_total(True), repeats),
-        "cartgps mag_anomaly (fused, parallel)": timed(ours, repeats),
-        "cartgps fused kernel, one thread": timed(ours_one_thread, repeats),
-    }
-    emi = timed(
-        lambda: dipoles.emi_response(
-            east, north, up, m1=10.0, m2=30.0, axis_inclination=-30.0, axis_azimuth=70.0, **target
-        ),
-        repeats,
+    before = load()
+    results = interleaved(
+        {
+            "harmonica serial (b + projection)": lambda: harmonica_total(False),
+            "harmonica parallel (b + projection)": lambda: harmonica_total(True),
+            "cartgps mag_anomaly (fused, parallel)": ours,
+            "cartgps fused kernel, one thread": ours_one_thread,
+            "cartgps emi_response (parallel)": emi,
+        },
+        rounds,
     )
+    repeats = 5 * rounds
     print(f"Forward model, one dipole, {N_POINTS:,} points (median / best of {repeats})")
+    print(f"  {before} before, {load()} after; {numba.get_num_threads()} numba threads")
     for name, (median, best) in results.items():
         print(f"  {name:40s} {median * 1e3:8.2f} ms  {best * 1e3:8.2f} ms")
-    print(
-        f"  {'cartgps emi_response (parallel)':40s} {emi[0] * 1e3:8.2f} ms  {emi[1] * 1e3:8.2f} ms"
-    )
-    ours_median = results["cartgps mag_anomaly (fused, parallel)"][0]
-    serial = results["harmonica serial (b + projection)"][0]
-    parallel = results["harmonica parallel (b + projection)"][0]
+    ours_best = results["cartgps mag_anomaly (fused, parallel)"][1]
+    serial = results["harmonica serial (b + projection)"][1]
+    parallel = results["harmonica parallel (b + projection)"][1]
     fastest = min(serial, parallel)
-    print(f"  speed-up vs harmonica serial:   {serial / ours_median:6.1f}x")
-    print(f"  speed-up vs harmonica parallel: {parallel / ours_median:6.1f}x")
-    print(f"  speed-up vs harmonica's faster mode: {fastest / ours_median:6.1f}x (goal >= 5x)")
-    print(f"  ours: {N_POINTS / ours_median / 1e6:.0f} million points/s")
+    print("  ratios of the best times:")
+    print(f"  speed-up vs harmonica serial:   {serial / ours_best:6.1f}x")
+    print(f"  speed-up vs harmonica parallel: {parallel / ours_best:6.1f}x")
+    print(f"  speed-up vs harmonica's faster mode: {fastest / ours_best:6.1f}x (goal >= 5x)")
+    one = results["cartgps fused kernel, one thread"][1]
+    print(f"  ours on one thread vs harmonica's faster mode: {fastest / one:6.1f}x")
+    print(f"  ours: {N_POINTS / ours_best / 1e6:.0f} million points/s")
 
 
 def patch():

@@ -11,6 +11,7 @@ Conventions (axes, depth, units): ``docs/conventions.md``.
 from __future__ import annotations
 
 import math
+import types
 
 from numba import jit, prange
 
@@ -159,11 +160,27 @@ def _mag_jacobian_kernel(easting, northing, upward, params, direction, value, ja
         jac[i, column + 5] = scale * (3.0 * fr * ru * inv_r5 - fu * inv_r3)
 
 
+def _renamed(kernel, suffix):
+    """A copy of ``kernel`` under another name, for a second compilation of it.
+
+    numba's on-disk cache keys a function by its name, line, bytecode and signature,
+    not by the options it was compiled with: a serial and a ``parallel=True``
+    compilation of one function share a cache entry, and whichever was compiled first
+    is loaded for both (the "parallel" forward models ran on one thread).
+    """
+    copy = types.FunctionType(
+        kernel.__code__, kernel.__globals__, kernel.__name__ + suffix, kernel.__defaults__
+    )
+    copy.__qualname__ = kernel.__qualname__ + suffix
+    copy.__doc__ = kernel.__doc__
+    return copy
+
+
 emi_forward_serial = jit(nopython=True, error_model="numpy", cache=True)(_emi_forward_kernel)
 
 
 emi_forward_parallel = jit(nopython=True, parallel=True, error_model="numpy", cache=True)(
-    _emi_forward_kernel
+    _renamed(_emi_forward_kernel, "_parallel")
 )
 
 
@@ -171,7 +188,7 @@ mag_forward_serial = jit(nopython=True, error_model="numpy", cache=True)(_mag_fo
 
 
 mag_forward_parallel = jit(nopython=True, parallel=True, error_model="numpy", cache=True)(
-    _mag_forward_kernel
+    _renamed(_mag_forward_kernel, "_parallel")
 )
 
 

@@ -482,3 +482,45 @@ def test_kernels_run_without_jit():
     )
     jitted = np.concatenate([v.ravel(), j.ravel(), w.ravel(), k.ravel()])
     np.testing.assert_allclose(plain, jitted, rtol=1e-12, atol=1e-12 * np.abs(jitted).max())
+
+
+def test_parallel_forward_models_are_their_own_compilations_and_match_serial():
+    """numba's cache keys on the function, not on ``parallel=True``: the parallel
+    kernels must be separate functions, or the serial build is loaded for both.
+    Either way the parallel results must equal the serial kernel's, bit for bit."""
+    import numba
+
+    from processing.dipoles import _kernels
+
+    for serial, parallel in (
+        (_kernels.mag_forward_serial, _kernels.mag_forward_parallel),
+        (_kernels.emi_forward_serial, _kernels.emi_forward_parallel),
+    ):
+        assert serial.py_func.__qualname__ != parallel.py_func.__qualname__
+        assert parallel.targetoptions.get("parallel") is True
+    rng = np.random.default_rng(4)
+    size = 50_001  # above the threshold of the parallel kernels, not a multiple of threads
+    east, north = rng.uniform(-5, 5, size), rng.uniform(-5, 5, size)
+    up = rng.uniform(0.2, 0.5, size)
+    moment = (0.2, 0.5, -0.6)
+    field = dict(field_inclination=65.0, field_declination=-4.0)
+    direction = forward.field_direction(65.0, -4.0)
+    reference = np.empty(size)
+    _kernels.mag_forward_serial(east, north, up, 0.3, -0.2, -0.8, *moment, *direction, reference)
+    threads = numba.get_num_threads()
+    try:
+        for count in sorted({1, threads}):
+            numba.set_num_threads(count)
+            public = mag_anomaly(
+                east, north, up, target_easting=0.3, target_northing=-0.2, depth=0.8,
+                moment=moment, **field,
+            )  # fmt: skip
+            np.testing.assert_array_equal(public, reference)
+    finally:
+        numba.set_num_threads(threads)
+    emi = np.empty(size)
+    axis = (0.3, 0.4, np.sqrt(1 - 0.25))
+    _kernels.emi_forward_serial(east, north, up, 0.3, -0.2, -0.8, 5.0, 25.0, *axis, emi)
+    other = np.empty(size)
+    _kernels.emi_forward_parallel(east, north, up, 0.3, -0.2, -0.8, 5.0, 25.0, *axis, other)
+    np.testing.assert_array_equal(other, emi)
