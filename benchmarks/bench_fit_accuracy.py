@@ -3,25 +3,27 @@
 Run (one version at a time; ``PYTHONPATH`` picks the ``processing`` to measure):
 
     .venv/bin/python benchmarks/bench_fit_accuracy.py run --out new.json
-    PYTHONPATH=/path/to/old/clone .venv/bin/python benchmarks/bench_fit_accuracy.py run --out old.json
+    PYTHONPATH=OLD_CLONE .venv/bin/python benchmarks/bench_fit_accuracy.py run --out old.json
     .venv/bin/python benchmarks/bench_fit_accuracy.py run --starts 100 --out brute.json
     .venv/bin/python benchmarks/bench_fit_accuracy.py compare old.json new.json brute.json
 
 Each window is a cart patch unlike the defaults: passes 0.25-0.75 m apart at a random
 azimuth, samples every 3-10 cm, 2 cm of position noise (so no model fits exactly),
 1-8 % reading noise, one random EMI target (the report's Table 1 ranges, 0.2-1.2 m
-deep, up to 0.4 m off the pick) or magnetic dipole (random moment and field), in one window of three with a neighbour's
-anomaly 0.6-1.2 m away that no single dipole fits (other local minima). The
-score of a fit is its residual sum of squares on the window's data, computed here
-from ``fit.predict`` (independent of the fit's internals). ``compare`` reports the
-share of windows where the second file's fit is worse than the first's by more than a
-relative tolerance, the worst ratio, and the per-fit times (median, best).
+deep, up to 0.4 m off the pick) or magnetic dipole (random moment and field); in one
+window of three a neighbour's anomaly 0.6-1.2 m away that no single dipole fits
+(other local minima). The score of a fit is its residual sum of squares on the
+window's data, computed here from ``fit.predict`` (independent of the fit's
+internals). ``compare`` reports the share of windows where a file's fit is worse
+than the first file's by more than a relative tolerance, the worst and best ratios,
+and the per-fit times (median, best).
 """
 
 import argparse
 import json
 import sys
 import time
+from functools import partial
 
 import numpy as np
 
@@ -100,9 +102,9 @@ def run(count, starts, out):
     for seed in range(count):
         kind, east, north, up, data, field = window(seed)
         if kind == "emi":
-            fit = lambda: dipoles.fit_emi(east, north, up, data, n_starts=starts)  # noqa: E731
+            fit = partial(dipoles.fit_emi, east, north, up, data, n_starts=starts)
         else:
-            fit = lambda: dipoles.fit_mag(east, north, up, data, n_starts=starts, **field)  # noqa: E731
+            fit = partial(dipoles.fit_mag, east, north, up, data, n_starts=starts, **field)
         result = fit()  # also the warm-up of the first call
         times = []
         for _ in range(3 if starts <= 10 else 1):

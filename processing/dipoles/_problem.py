@@ -10,9 +10,10 @@ Conventions (axes, angles, units): ``docs/conventions.md``.
 from __future__ import annotations
 
 import math
+from types import SimpleNamespace
 
 import numpy as np
-from scipy.optimize import least_squares, nnls
+from scipy.optimize import least_squares, leastsq, nnls
 
 from ._forward import PARAMETER_NAMES
 from ._kernels import emi_jacobian_jit, mag_jacobian_jit
@@ -181,14 +182,57 @@ class DipoleProblem:
         return 0.5 * float(r @ r)
 
 
+def levenberg_marquardt(fun, x0, jac, *, x_scale, ftol, xtol, gtol, max_nfev):
+    """MINPACK's Levenberg-Marquardt (``lmder``) with an analytic Jacobian.
+
+    The same iterations as :func:`scipy.optimize.least_squares` with ``method="lm"``
+    (``x_scale="jac"`` is MINPACK's own column scaling, an array ``x_scale`` its
+    ``diag = 1 / x_scale``), through :func:`scipy.optimize.leastsq`, which skips
+    ``least_squares``' per-evaluation wrapping: that cost as much as the dipole
+    problems' evaluations. Returns an object with ``x``, ``fun``, ``cost`` and ``nfev``.
+    """
+    diag = None if isinstance(x_scale, str) else 1.0 / np.asarray(x_scale, float)
+    x, _, info, _, _ = leastsq(
+        fun,
+        np.array(x0, dtype=np.float64),
+        Dfun=jac,
+        full_output=True,
+        ftol=ftol,
+        xtol=xtol,
+        gtol=gtol,
+        maxfev=max_nfev,
+        diag=diag,
+    )
+    residual = np.asarray(info["fvec"], dtype=np.float64)
+    return SimpleNamespace(
+        x=x, fun=residual, cost=0.5 * float(residual @ residual), nfev=int(info["nfev"])
+    )
+
+
 def least_squares_from(origin, fun, x0, jac, bounds=None, **options):
     """:func:`scipy.optimize.least_squares` over the offsets ``x - origin``.
 
     Its step tolerance is relative to the size of x (MINPACK's ``delta <= xtol ·
     |D x|``): on target positions at UTM coordinates (4e6 m) ``xtol=1e-6`` stops
     Levenberg-Marquardt after its first step, metres from the minimum. Offsets from
-    a local origin make every tolerance mean what it means near (0, 0).
+    a local origin make every tolerance mean what it means near (0, 0). Unbounded
+    ``method="lm"`` runs :func:`levenberg_marquardt` (the same MINPACK iterations).
     """
+    if bounds is None and options.get("method") == "lm":
+        options.pop("method")
+        result = levenberg_marquardt(
+            lambda d: fun(d + origin),
+            np.asarray(x0) - origin,
+            lambda d: jac(d + origin),
+            x_scale=options.pop("x_scale", "jac"),
+            ftol=options.pop("ftol", 1e-8),
+            xtol=options.pop("xtol", 1e-8),
+            gtol=options.pop("gtol", 1e-8),
+            max_nfev=options.pop("max_nfev", None) or 100 * (np.size(x0) + 1),
+            **options,
+        )
+        result.x = result.x + origin
+        return result
     if bounds is not None:
         options["bounds"] = (bounds[0] - origin, bounds[1] - origin)
     result = least_squares(

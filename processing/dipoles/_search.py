@@ -18,7 +18,6 @@ import math
 
 import numpy as np
 from numba import jit, prange
-from scipy.optimize import least_squares
 
 from ._kernels import emi_jacobian_jit, mag_jacobian_jit
 from ._linear import (
@@ -30,6 +29,7 @@ from ._linear import (
     tensor_design,
     tensor_matrix,
 )
+from ._problem import least_squares_from
 
 __all__ = ["SEARCH_DEPTHS", "candidates", "joint_positions"]
 
@@ -123,7 +123,7 @@ class PositionsProblem:
         self.w = np.ones(data.size) if weights is None else np.asarray(weights, float)
         self.wd = self.w * data
         self.log_bounds = (math.log(depth_bounds[0]), math.log(depth_bounds[1]))
-        self._key = None
+        self._key, self._jac = None, None
 
     def targets_of(self, u):
         u = np.reshape(u, (-1, 3))
@@ -138,44 +138,58 @@ class PositionsProblem:
         )
         return design, np.linalg.lstsq(design * self.w[:, None], self.wd, rcond=None)[0]
 
-    def _update(self, u):
+    def _solve(self, u):
+        """The residual at ``u``, and the SVD of the weighted design behind it (cached)."""
         key = np.asarray(u, float).tobytes()
         if key == self._key:
             return
-        u = np.reshape(u, (-1, 3))
         targets = self.targets_of(u)
-        parts = [design_derivatives(self.kind, *self.sensors, t, self.direction) for t in targets]
-        w = self.w[:, None]
-        weighted = np.hstack([a for a, _ in parts]) * w
+        weighted = (
+            np.hstack(
+                [
+                    linear_design(self.kind, *self.sensors, t[None], self.direction)[0]
+                    for t in targets
+                ]
+            )
+            * self.w[:, None]
+        )
         left, sv, right = np.linalg.svd(weighted, full_matrices=False)
-        rank = int(np.sum(sv > sv[0] * np.finfo(float).eps * max(weighted.shape))) if sv[0] else 0
+        cut = sv[0] * np.finfo(float).eps * max(weighted.shape) if sv.size else 0.0
+        rank = int(np.sum(sv > cut)) if sv.size and sv[0] > 0 else 0
         left, sv, right = left[:, :rank], sv[:rank], right[:rank]
         coef = right.T @ ((left.T @ self.wd) / sv)
-        residual = weighted @ coef - self.wd
-        p = parts[0][0].shape[1]
+        self._state = (targets, left, sv, right, coef)
+        self._residual = weighted @ coef - self.wd
+        self._key, self._jac = key, None
+
+    def residual(self, u):
+        self._solve(u)
+        return self._residual
+
+    def jacobian(self, u):
+        self._solve(u)
+        if self._jac is not None:
+            return self._jac
+        targets, left, sv, right, coef = self._state
+        u = np.reshape(u, (-1, 3))
+        w = self.w[:, None]
         jac = np.empty((self.data.size, u.size))
-        for i, (_, derivative) in enumerate(parts):
+        p = coef.size // len(targets)
+        for i, target in enumerate(targets):
+            derivative = design_derivatives(self.kind, *self.sensors, target, self.direction)[1]
             block = slice(i * p, (i + 1) * p)
             for k in range(3):
                 moved = derivative[k] * w  # Ȧ of this coordinate (only dipole i's columns)
                 along = moved @ coef[block]
                 along -= left @ (left.T @ along)
-                back = right[:, block] @ (moved.T @ residual)
+                back = right[:, block] @ (moved.T @ self._residual)
                 column = along - left @ (back / sv)
                 if k == 2:  # log depth; the depth is clipped to its bounds
-                    z = u[i, 2]
-                    inside = self.log_bounds[0] <= z <= self.log_bounds[1]
-                    column *= targets[i, 2] if inside else 0.0
+                    inside = self.log_bounds[0] <= u[i, 2] <= self.log_bounds[1]
+                    column *= target[2] if inside else 0.0
                 jac[:, 3 * i + k] = column
-        self._residual, self._jac, self._key = residual, jac, key
-
-    def residual(self, u):
-        self._update(u)
-        return self._residual
-
-    def jacobian(self, u):
-        self._update(u)
-        return self._jac
+        self._jac = jac
+        return jac
 
 
 def _lm_from_centre(problem, u0, easting, northing, **options):
@@ -188,15 +202,9 @@ def _lm_from_centre(problem, u0, easting, northing, **options):
     """
     centre = [float(np.round(0.5 * (np.min(c) + np.max(c)))) for c in (easting, northing)]
     origin = np.tile([centre[0], centre[1], 0.0], np.size(u0) // 3)
-    result = least_squares(
-        lambda d: problem.residual(d + origin),
-        u0 - origin,
-        jac=lambda d: problem.jacobian(d + origin),
-        method="lm",
-        **options,
+    return least_squares_from(
+        origin, problem.residual, u0, problem.jacobian, method="lm", **options
     )
-    result.x = result.x + origin
-    return result
 
 
 def candidates(
@@ -286,7 +294,16 @@ def candidates(
     out = []
     for i in chosen:
         u0 = np.array([trial[i, 0], trial[i, 1], math.log(trial[i, 2])])
-        u = _lm_from_centre(problem, u0, easting, northing, x_scale=[0.1, 0.1, 0.2], max_nfev=20).x
+        u = _lm_from_centre(
+            problem,
+            u0,
+            easting,
+            northing,
+            x_scale=[0.1, 0.1, 0.2],
+            max_nfev=20,
+            ftol=1e-4,
+            xtol=1e-4,
+        ).x
         target = problem.targets_of(u)[0]
         coef = problem.linear(target[None])[1]
         if kind == "mag":
