@@ -20,6 +20,7 @@ import numpy as np
 from .._validation import MAX_GRID_CELLS, check_grid_area
 from ..errors import SurveyError
 from ._settings import settings_or_default
+from ._tiles import leaning, tile_side, triangulated
 
 __all__ = ["GRID_METHODS", "DEFAULT_MAX_DISTANCE", "NODATA", "Grid", "grid", "grid_channel"]
 
@@ -141,17 +142,7 @@ def leaning_distance(triangles, cells):
     >>> leaning_distance(Delaunay(corners), cells).round(3)  # a corner, inside, outside
     array([0.   , 0.572,   inf])
     """
-    simplex = triangles.find_simplex(cells)
-    inside = simplex >= 0
-    out = np.full(len(cells), np.inf)
-    s, c = simplex[inside], cells[inside]
-    affine = triangles.transform[s]
-    first = np.einsum("ijk,ik->ij", affine[:, :2], c - affine[:, 2])
-    weights = np.column_stack([first, 1.0 - first.sum(axis=1)])
-    corners = triangles.points[triangles.simplices[s]]
-    reach = np.linalg.norm(corners - c[:, None, :], axis=2)
-    out[inside] = np.sum(np.clip(weights, 0.0, 1.0) * reach, axis=1)
-    return out
+    return leaning(triangles, cells, triangles.find_simplex(cells))
 
 
 def grid(
@@ -165,6 +156,7 @@ def grid(
     region=None,
     crs=None,
     channel="values",
+    tile="auto",
 ):
     """Interpolate scattered data onto a regular north-up grid.
 
@@ -189,6 +181,12 @@ def grid(
         Carried to the :class:`Grid`.
     channel : str
         Name of the channel, carried to the :class:`Grid`.
+    tile : "auto", float or None
+        Linear and cubic: triangulate square tiles of this side (m) with overlap
+        instead of all data at once (:func:`triangulated`; the same grid where the
+        triangulation is unique); "auto" tiles where that measured faster
+        (``processing.anomalies._tiles``; so far never), None never tiles. The side
+        used is recorded in the grid's ``parameters["tile"]``.
 
     Returns
     -------
@@ -201,8 +199,8 @@ def grid(
     >>> g.shape, g.values[0].round(6).tolist()  # north row first
     ((3, 5), [1.0, 2.0, 3.0, 4.0, 5.0])
     """
-    from scipy.interpolate import CloughTocher2DInterpolator, LinearNDInterpolator, griddata
-    from scipy.spatial import Delaunay, cKDTree
+    from scipy.interpolate import griddata
+    from scipy.spatial import cKDTree
 
     if method not in GRID_METHODS:
         raise SurveyError(
@@ -247,17 +245,13 @@ def grid(
     cells = np.column_stack([mesh_e.ravel() - west, mesh_n.ravel() - south])
     if method == "nearest":
         out = griddata(points, v, cells, method=method).reshape(mesh_e.shape)
+        if max_distance is not None:
+            dist, _ = cKDTree(points).query(cells, distance_upper_bound=max_distance)
+            out[~np.isfinite(dist).reshape(out.shape)] = np.nan
+        tile = None
     else:
-        triangles = Delaunay(points)
-        interpolator = LinearNDInterpolator if method == "linear" else CloughTocher2DInterpolator
-        out = interpolator(triangles, v)(cells).reshape(mesh_e.shape)
-    if max_distance is not None:
-        dist, _ = cKDTree(points).query(cells, distance_upper_bound=max_distance)
-        far = ~np.isfinite(dist)
-        if method != "nearest":
-            near = np.flatnonzero(~far)
-            far[near] = leaning_distance(triangles, cells[near]) > max_distance
-        out[far.reshape(out.shape)] = np.nan
+        tile = tile_side(tile, points)
+        out = triangulated(points, v, cells, method, max_distance, tile=tile).reshape(mesh_e.shape)
     return Grid(
         out,
         ge,
@@ -265,7 +259,12 @@ def grid(
         float(spacing),
         crs=crs,
         channel=channel,
-        parameters={"method": method, "max_distance": max_distance, "spacing": float(spacing)},
+        parameters={
+            "method": method,
+            "max_distance": max_distance,
+            "spacing": float(spacing),
+            "tile": tile,
+        },
     )
 
 

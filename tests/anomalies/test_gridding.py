@@ -93,3 +93,57 @@ def test_grid_sample_interpolates_back(cart_lines):
     g = grid(e, n, field(e, n), spacing=0.2)
     pe, pn = e[::37], n[::37]
     np.testing.assert_allclose(g.sample(pe, pn), field(pe, pn), atol=1e-6)
+
+
+def jittered_site(seed, lines=24, length=40.0):
+    """Cart passes 0.5 m apart, 5 cm samples, 2-3 cm of jitter, ragged ends, UTM-sized."""
+    rng = np.random.default_rng(seed)
+    e, n = [], []
+    for i in range(lines):
+        start, stop = rng.uniform(0.0, 1.5), length - rng.uniform(0.0, 1.5)
+        along = np.arange(start, stop, 0.05)
+        e.append(along + rng.normal(0, 0.02, along.size))
+        n.append(0.5 * i + rng.normal(0, 0.03, along.size))
+    e, n = np.concatenate(e) + 500000.0, np.concatenate(n) + 4400000.0
+    keep = ~(np.hypot(e - 500020.0, n - 4400006.0) < 2.0)  # a hole
+    e, n = e[keep], n[keep]
+    return e, n, np.sin((e - 500000.0) / 3.0) * np.cos((n - 4400000.0) / 2.0)
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+@pytest.mark.parametrize("max_distance", [0.5, 0.2, None])
+def test_tiled_grid_matches_the_untiled_one(seed, max_distance):
+    """Tiles with overlap, certified by empty circumcircles: the same triangles, so the
+    same linear grid and the same masks (far cells, slivers, the leaning distance)."""
+    e, n, v = jittered_site(seed)
+    whole = grid(e, n, v, spacing=0.1, max_distance=max_distance, tile=None)
+    tiled = grid(e, n, v, spacing=0.1, max_distance=max_distance, tile=4.0)
+    assert tiled.parameters["tile"] == 4.0 and whole.parameters["tile"] is None
+    np.testing.assert_array_equal(np.isnan(tiled.values), np.isnan(whole.values))
+    both = np.isfinite(whole.values)
+    assert both.mean() > 0.5
+    np.testing.assert_allclose(tiled.values[both], whole.values[both], rtol=0, atol=1e-9)
+
+
+def test_grid_matches_scipy_linear_interpolation():
+    """The barycentric interpolation of the found triangles is scipy's LinearNDInterpolator."""
+    from scipy.interpolate import LinearNDInterpolator
+
+    e, n, v = jittered_site(3, lines=6, length=8.0)
+    g = grid(e, n, v, spacing=0.1, max_distance=None)
+    mesh_e, mesh_n = np.meshgrid(g.easting, g.northing)
+    west, south = g.easting[0], g.northing[-1]
+    reference = LinearNDInterpolator(np.column_stack([e - west, n - south]), v)(
+        mesh_e - west, mesh_n - south
+    )
+    np.testing.assert_array_equal(np.isnan(g.values), np.isnan(reference))
+    ok = np.isfinite(reference)
+    np.testing.assert_allclose(g.values[ok], reference[ok], rtol=0, atol=1e-12)
+
+
+def test_bad_tile():
+    e, n, v = jittered_site(0, lines=4, length=4.0)
+    with pytest.raises(SurveyError, match="tile"):
+        grid(e, n, v, spacing=0.1, tile=-1.0)
+    with pytest.raises(SurveyError, match="tile"):
+        grid(e, n, v, spacing=0.1, tile="big")
