@@ -457,6 +457,9 @@ def _cmd_report(args):
         "spacing": args.spacing,
         "lag": args.lag,
         "lag_distance": args.lag_distance,
+        # the deliverables' options as process takes them (checked before the kernel)
+        "qc_settings": args.qc_settings,
+        **coverage_options(args),
     }
     # refused before the survey is read (run_report checks the rest before its kernel)
     check_report_options(**params)
@@ -611,6 +614,8 @@ def build_parser():
         help="GPS antenna height above the ground point along the mast (m, 0 to 5)",
     )
     _lag_options(p, estimated=True)
+    add_qc_option(p)
+    add_coverage_options(p)
     p.add_argument("--kernel", default="python3", help="Jupyter kernel name (default python3)")
     p.set_defaults(func=_cmd_report)
 

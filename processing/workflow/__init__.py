@@ -6,6 +6,8 @@ from ._campaign import (
     expand_surveys,
     process_campaign,
 )
+from ._coverage_step import coverage_inputs, run_coverage
+from ._fit_lag import fitted_channel
 from ._herringbone import LatencyComparison, latency_comparison
 from ._latency import correct_with_latency, estimate_record, survey_lag_estimate
 from ._pipeline import ProcessResult, field_qc, process_survey
@@ -20,6 +22,7 @@ from ._report import (
     run_report,
 )
 from ._sensor_offsets import channel_positions
+from ._targets import survey_targets
 from ._tasks import (
     LOCAL_SCHEDULERS,
     map_tasks,
@@ -30,6 +33,10 @@ __all__ = [
     "field_qc",
     "process_survey",
     "channel_positions",
+    "coverage_inputs",
+    "run_coverage",
+    "fitted_channel",
+    "survey_targets",
     "LatencyComparison",
     "latency_comparison",
     "correct_with_latency",

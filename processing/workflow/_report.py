@@ -67,7 +67,13 @@ REPORT_PARAMETERS = (
     "spacing",
     "lag",
     "lag_distance",
+    "qc_settings",
+    "footprint",
+    "boundary",
+    "min_gap_area",
 )
+#: Report parameters that name files: made absolute before the notebook runs in ``out_dir``.
+FILE_PARAMETERS = ("qc_settings", "boundary")
 
 
 @dataclass(frozen=True)
@@ -96,6 +102,14 @@ class ReportPlan:
     lag, lag_distance : float or None
         Receiver latency given (s, or m along track; 0: off); both None: estimated from
         the fitted channels' herringbone (:func:`processing.workflow.process_survey`).
+    qc_settings : processing.anomalies.QCSettings or None
+        The field-QC thresholds (read from the ``qc_settings`` file); None: the defaults.
+    footprint : float or None
+        The sensor's swath width across track (m); None: the instrument's.
+    boundary : str or None
+        The survey boundary's polygon file; None: the concave hull of the swath.
+    min_gap_area : float or None
+        Smallest coverage gap kept (m²); None: the footprint squared.
     grid_only : tuple of str
         Channels gridded (level removed) but not fitted.
     notes : tuple of str
@@ -113,6 +127,10 @@ class ReportPlan:
     antenna_height: float | None = None
     lag: float | None = None
     lag_distance: float | None = None
+    qc_settings: object = None
+    footprint: float | None = None
+    boundary: str | None = None
+    min_gap_area: float | None = None
     grid_only: tuple = ()
     notes: tuple = ()
     emi_gates: tuple = ()
@@ -140,6 +158,10 @@ def plan_report(
     antenna_height=None,
     lag=None,
     lag_distance=None,
+    qc_settings=None,
+    footprint=None,
+    boundary=None,
+    min_gap_area=None,
 ):
     """Resolve the report's parameters on one survey, so that none left unset fails it.
 
@@ -166,10 +188,22 @@ def plan_report(
     lag, lag_distance : float, optional
         Receiver latency (s, or m along track for files without time; 0 turns it off);
         with neither, process_survey estimates it from the fitted channels.
+    qc_settings : str or Path, optional
+        A QC settings file (TOML, :func:`processing.anomalies.read_qc_settings`), read
+        here; None: the usual UXO objectives (README, "Field QC").
+    footprint, boundary, min_gap_area : float, path, float, optional
+        Coverage, as ``cartgps process --footprint --boundary --min-gap-area`` takes them
+        (checked, and the boundary read, by the same ``coverage_inputs``).
 
     Returns
     -------
     ReportPlan
+
+    Raises
+    ------
+    processing.errors.SurveyError
+        A QC settings file or coverage option that ``cartgps process`` refuses, with its
+        message.
 
     Examples
     --------
@@ -181,11 +215,15 @@ def plan_report(
     >>> print(plan.notes[2])  # doctest: +ELLIPSIS
     The magnetic channel `MAG` is gridded but not fitted: ...
     """
-    from ..anomalies import guess_channels
+    from ..anomalies import guess_channels, read_qc_settings
+    from ._coverage_step import coverage_inputs
     from ._pipeline import process_survey
 
     defaults = inspect.signature(process_survey).parameters
     notes, dropped = [], []
+    # process's own checks and messages, before any work
+    settings = None if qc_settings is None else read_qc_settings(qc_settings)
+    coverage_inputs(survey, footprint, boundary, min_gap_area)
 
     def choose(label, given, taken):
         if given is None or given != AUTO:
@@ -251,6 +289,10 @@ def plan_report(
             "No antenna height given: it is estimated from the tilt the data show, "
             "and the positions are corrected for the mast's tilt only if the estimate holds."
         )
+    if qc_settings is not None:
+        notes.append(f"QC thresholds from `{Path(qc_settings).name}` (others: the defaults).")
+    if boundary is not None:
+        notes.append(f"Survey boundary from `{Path(boundary).name}`.")
     return ReportPlan(
         method=defaults["method"].default if method is None else method,
         emi_channel=emi,
@@ -263,6 +305,10 @@ def plan_report(
         antenna_height=antenna_height,
         lag=lag,
         lag_distance=lag_distance,
+        qc_settings=settings,
+        footprint=footprint,
+        boundary=None if boundary is None else str(boundary),
+        min_gap_area=min_gap_area,
         grid_only=grid_only,
         notes=tuple(notes),
         emi_gates=gates,
@@ -312,10 +358,13 @@ def process(survey, plan, *, progress=None):
         parameters = {**arguments, "method": correction.method}
         for name in ("antenna_height", "lag", "lag_distance"):
             parameters.pop(name)
-        cover = run_coverage(survey, correction, {}, coverage_inputs(survey, None, None, None))
+        for name in ("qc_settings", "footprint", "boundary", "min_gap_area"):
+            parameters.pop(name)
+        swept = coverage_inputs(survey, plan.footprint, plan.boundary, plan.min_gap_area)
+        cover = run_coverage(survey, correction, {}, swept)
         parameters.update(cover.parameters)
         # the positions' QC, with no channel to measure; the footprint the line spacing's goal
-        qc = field_qc(survey, correction, {}, footprint=cover.parameters["footprint_m"])
+        qc = field_qc(survey, correction, {}, plan.qc_settings, cover.parameters["footprint_m"])
         result = ProcessResult(
             survey, correction, {}, pd.DataFrame(), pd.DataFrame(), parameters, qc, cover
         )
@@ -400,6 +449,27 @@ def _check(survey_path, params, notebook):
     check_report_options(None, **_named_options(params))
 
 
+def _file_parameters(params):
+    """The file parameters as absolute paths: the notebook runs with ``out_dir`` as its folder."""
+    out = dict(params)
+    for name in FILE_PARAMETERS:
+        if isinstance(out.get(name), (str, os.PathLike)):
+            out[name] = str(Path(out[name]).resolve())
+    return out
+
+
+def _check_deliverables(survey, params):
+    """The QC settings file and the coverage options, as ``process`` checks them (its messages)."""
+    from ..anomalies import read_qc_settings
+    from ._coverage_step import coverage_inputs
+
+    if params.get("qc_settings") is not None:
+        read_qc_settings(params["qc_settings"])
+    coverage_inputs(
+        survey, *(params.get(name) for name in ("footprint", "boundary", "min_gap_area"))
+    )
+
+
 def _named_options(params):
     """The options given, without channels left to AUTO (the notebook's to guess)."""
     return {k: v for k, v in params.items() if not (k.endswith("_channel") and v == AUTO)}
@@ -432,7 +502,9 @@ def run_report(survey_path, out_dir, *, kernel_name="python3", notebook=None, **
         ``method``, ``emi_channel``, ``emi_height`` (m), ``mag_channel``,
         ``mag_height`` (m), ``field_inclination`` and ``field_declination``
         (degrees), ``antenna_height`` (m), ``spacing`` (m), ``lag`` (s) or
-        ``lag_distance`` (m; 0 turns it off, unset: estimated). Those not given keep
+        ``lag_distance`` (m; 0 turns it off, unset: estimated), ``qc_settings`` (a TOML
+        file of QC thresholds), ``footprint`` (m), ``boundary`` (a polygon file) and
+        ``min_gap_area`` (m²), as ``cartgps process`` takes them. Those not given keep
         the notebook's defaults: channels guessed, nothing else assumed but the
         documented defaults (see :func:`plan_report`).
 
@@ -444,8 +516,9 @@ def run_report(survey_path, out_dir, *, kernel_name="python3", notebook=None, **
     Raises
     ------
     processing.errors.SurveyError
-        A missing or unreadable survey, an unknown or ill-typed parameter
-        (all checked before a kernel starts or anything is written), or a
+        A missing or unreadable survey, an unknown or ill-typed parameter, a QC
+        settings file or coverage option ``process`` refuses (all checked before a
+        kernel starts or anything is written), or a
         failure inside the notebook (its message, with the executed
         notebook's path to look at).
     """
@@ -463,6 +536,7 @@ def run_report(survey_path, out_dir, *, kernel_name="python3", notebook=None, **
 
     survey_path = Path(survey_path).resolve()
     out_dir = Path(out_dir).resolve()
+    params = _file_parameters(params)
     with _notebook_file(notebook) as notebook:
         _check(survey_path, params, notebook)
         if out_dir == survey_path or out_dir.is_file():
@@ -471,6 +545,8 @@ def run_report(survey_path, out_dir, *, kernel_name="python3", notebook=None, **
         survey = read_survey(survey_path, crs=params.get("crs", _default(notebook, "crs")))
         # with the survey: the channels named exist, and the spacing fits it
         check_report_options(survey, **_named_options(params))
+        # the QC settings file read, the footprint checked, the boundary read and placed
+        _check_deliverables(survey, params)
         out_dir.mkdir(parents=True, exist_ok=True)
         executed = out_dir / "survey_report.ipynb"
         parameters = {"survey_path": str(survey_path), "out_dir": str(out_dir), **params}
