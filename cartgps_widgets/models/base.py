@@ -17,7 +17,17 @@ from processing.errors import SurveyError
 __all__ = ["PanelModel", "WorkbenchState", "SHARED"]
 
 #: The entries of :class:`WorkbenchState`, in processing order.
-SHARED = ("survey", "correction", "motion", "grids", "anomalies", "fits")
+SHARED = (
+    "survey",
+    "correction",
+    "motion",
+    "grids",
+    "anomalies",
+    "fits",
+    "qc",
+    "coverage",
+    "targets",
+)
 
 
 class WorkbenchState(HasTraits):
@@ -37,6 +47,12 @@ class WorkbenchState(HasTraits):
         Picked anomalies of the dipole step.
     fits : pandas.DataFrame or None
         Dipole fits, one row per dipole (:func:`processing.anomalies.fits_table`).
+    qc, coverage : processing.anomalies.SurveyQC, processing.anomalies.Coverage, or None
+        The field QC and the coverage of the QC step; cleared when the correction or the
+        grids change.
+    targets : pandas.DataFrame or None
+        The dig list (:func:`processing.anomalies.dig_list`) of the dipole step's fits of
+        every anomaly; cleared when the fits change.
     """
 
     survey = Any(None, allow_none=True)
@@ -45,6 +61,9 @@ class WorkbenchState(HasTraits):
     grids = Dict()
     anomalies = Any(None, allow_none=True)
     fits = Any(None, allow_none=True)
+    qc = Any(None, allow_none=True)
+    coverage = Any(None, allow_none=True)
+    targets = Any(None, allow_none=True)
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
@@ -52,7 +71,19 @@ class WorkbenchState(HasTraits):
         self.correction_hook = None
         #: Called with a channel name to make ``grids[channel]`` when a step needs one.
         self.grid_hook = None
+        #: Called with no argument to make ``qc`` and ``coverage`` when a step needs them.
+        self.qc_hook = None
         self.observe(self._new_survey, names="survey")
+        self.observe(self._new_positions, names=["correction", "grids"])
+        self.observe(self._new_fits, names="fits")
+
+    def _new_positions(self, change):
+        # QC and coverage of other positions (or other channels' noise) are not this run's
+        self.qc = None
+        self.coverage = None
+
+    def _new_fits(self, change):
+        self.targets = None
 
     def _new_survey(self, change):
         # Results of another survey are no results for this one.
@@ -61,6 +92,9 @@ class WorkbenchState(HasTraits):
         self.grids = {}
         self.anomalies = None
         self.fits = None
+        self.qc = None
+        self.coverage = None
+        self.targets = None
 
     def require_survey(self):
         """The survey, or a :class:`~processing.errors.SurveyError` saying to load one."""
@@ -78,6 +112,15 @@ class WorkbenchState(HasTraits):
                 "no corrected positions yet", fix="apply a method in the filters panel first"
             )
         return self.correction
+
+    def require_qc(self):
+        """The field QC and the coverage, made by ``qc_hook`` when there are none yet."""
+        self.require_correction()
+        if (self.qc is None or self.coverage is None) and self.qc_hook is not None:
+            self.qc_hook()
+        if self.qc is None or self.coverage is None:
+            raise SurveyError("no field QC yet", fix="run the QC panel first")
+        return self.qc, self.coverage
 
     def require_grid(self, channel):
         """The grid of ``channel``, made by ``grid_hook`` when there is none yet."""

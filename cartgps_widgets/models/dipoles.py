@@ -211,13 +211,22 @@ class DipolesModel(PanelModel):
             field_inclination=self.field_inclination,
             field_declination=self.field_declination,
             # as process_survey: the position error the correction says it left counts
-            settings=self.settings.with_position_error(
-                correction.parameters.get("position_error_m")
-            ),
+            settings=self._used(correction),
             picks=self._picks[channel],
             progress=progress,
         )
         return fitted, clean
+
+    def _dig_list(self, survey, correction, evidence, fits):
+        """The dig list of the fits of every anomaly, as process_survey makes it."""
+        from processing.workflow import survey_targets
+
+        heights = {"emi_height": self.emi_height, "mag_height": self.mag_height}
+        return survey_targets(survey, correction, evidence, fits, self._used(correction), heights)
+
+    def _used(self, correction):
+        """The settings the fits use: the position error the correction says it left counts."""
+        return self.settings.with_position_error(correction.parameters.get("position_error_m"))
 
     @staticmethod
     def _window(row, fitted, clean, correction, height):
@@ -240,11 +249,14 @@ class DipolesModel(PanelModel):
         Returns
         -------
         pandas.DataFrame
-            ``fits``, also handed on as ``shared.fits``.
+            ``fits``, also handed on as ``shared.fits``. Fitting every anomaly also makes
+            the dig list, ``shared.targets`` (:func:`processing.workflow.survey_targets`,
+            as ``process`` makes it); one anomaly's fits make none.
         """
         import pandas as pd
 
         from processing.anomalies import fits_table
+        from processing.workflow import fitted_channel
 
         if self.anomalies is None:
             self.find()
@@ -266,7 +278,7 @@ class DipolesModel(PanelModel):
                 wanted = list(heights)
             # channels picked by find() and still chosen
             wanted = [c for c in wanted if c in heights and c in self._picks]
-            rows, windows, picks = [], {}, []
+            rows, windows, picks, evidence = [], {}, [], []
             for k, channel in enumerate(wanted):
                 kind, height = heights[channel]
                 fitted, clean = self._fit_channel(
@@ -287,6 +299,10 @@ class DipolesModel(PanelModel):
                     got = [r for r in got if r[0]["group_id"] == group]
                 rows.extend(got)
                 picks.append(fitted.picks)
+                # what the dig list propagates the position error through, as process does
+                error = self._used(correction).position_error(kind)
+                east, north = correction.easting, correction.northing
+                evidence.append(fitted_channel(channel, east, north, clean, fitted, height, error))
                 for i in chosen:
                     row = self.anomalies.iloc[i]
                     if row.channel == channel:
@@ -298,5 +314,7 @@ class DipolesModel(PanelModel):
             # every pick, those of the residual rounds too, as process_survey gives them
             self.shared.anomalies = pd.concat(picks, ignore_index=True) if picks else None
             self.shared.fits = self.fits
+            if self.selection == ALL:  # after the fits: new fits clear the old list
+                self.shared.targets = self._dig_list(survey, correction, evidence, self.fits)
             self.status = f"{len(self.fits)} dipoles fitted to {len(chosen)} anomalies"
         return self.fits

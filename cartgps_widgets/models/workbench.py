@@ -56,6 +56,7 @@ class WorkbenchModel:
             setattr(self, name, _MODELS[name](self.shared))
         self.shared.correction_hook = self.filters.apply
         self.shared.grid_hook = self.gridding.grid_channel
+        self.shared.qc_hook = self.qc.run  # the export writes the QC panel's QC and coverage
         self.set_state(**params)
 
     @property

@@ -1,4 +1,4 @@
-"""The QC panel's view: footprint, settings file, the pass/fail table and the spacing histogram."""
+"""The QC panel's view: its options, the pass/fail table, the spacing histogram, the coverage."""
 
 from __future__ import annotations
 
@@ -8,7 +8,7 @@ import ipywidgets as w
 import traitlets
 
 from .. import plots
-from .common import PanelView, figure_image
+from .common import PanelView, figure_image, optional_float
 
 __all__ = ["QCView"]
 
@@ -17,25 +17,46 @@ _COLOURS = {"pass": "#2ca02c", "fail": "#d62728"}
 
 
 class QCView(PanelView):
-    """Footprint and settings file, a run button, the QC table and the spacing histogram."""
+    """Footprint, settings and boundary files, a run button, the QC table and two figures."""
 
     def __init__(self, model, **kwargs):
         super().__init__(model, **kwargs)
-        self.footprint = w.BoundedFloatText(
-            description="sensor footprint (m)", min=0.01, max=20.0, step=0.1, style=_WIDE
+        self.footprint = w.Text(
+            description="sensor footprint (m)", placeholder="the instrument's", style=_WIDE
+        )
+        self.min_gap_area = w.Text(
+            description="smallest gap (m²)", placeholder="footprint²", style=_WIDE
         )
         self.settings_path = w.Text(description="QC settings (TOML)", style=_WIDE)
-        traitlets.link((model, "footprint"), (self.footprint, "value"))
+        self.boundary = w.Text(
+            description="boundary (polygon file)", placeholder="concave hull", style=_WIDE
+        )
+        optional_float(self.footprint, model, "footprint")
+        optional_float(self.min_gap_area, model, "min_gap_area")
         traitlets.link((model, "settings_path"), (self.settings_path, "value"))
+        traitlets.link(
+            (model, "boundary"),
+            (self.boundary, "value"),
+            transform=(lambda v: v or "", lambda text: text.strip() or None),
+        )
         self.run_button = self.button("Run QC", model.run, icon="check")
         self.table = w.HTML()
         self.histogram = figure_image()
+        self.coverage = figure_image()
         model.observe(self._draw, names="qc")
+        model.observe(self._draw_coverage, names="coverage")
         self.layout_body(
-            w.HBox([self.footprint, self.settings_path]),
+            w.HBox([self.footprint, self.min_gap_area]),
+            w.HBox([self.settings_path, self.boundary]),
             self.run_button,
             self.table,
-            self.histogram,
+            w.HBox([self.histogram, self.coverage]),
+        )
+
+    def _draw_coverage(self, change):
+        coverage = self.model.coverage
+        self.coverage.value = (
+            b"" if coverage is None else plots.to_png(plots.coverage_figure(coverage))
         )
 
     def _draw(self, change):

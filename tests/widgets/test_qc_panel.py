@@ -57,7 +57,7 @@ def test_workbench_has_a_qc_tab_whose_view_draws_the_table_and_histogram(shared)
 
     assert "qc" in WorkbenchModel().models
     view = QCView(QCModel(shared))
-    view.footprint.value = 0.4
+    view.footprint.value = "0.4"  # a text box: empty is the instrument's footprint
     view.run_button.click()
     assert view.model.footprint == 0.4
     assert "along-track spacing median" in view.table.value

@@ -37,6 +37,10 @@ REPORT_PARAMETERS = {
     "spacing",
     "lag",
     "lag_distance",
+    "qc_settings",
+    "footprint",
+    "boundary",
+    "min_gap_area",
 }
 EXAMPLE_PARAMS = dict(
     crs="EPSG:32616", antenna_height=1.2, field_inclination=65.0, field_declination=2.0
