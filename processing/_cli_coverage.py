@@ -6,8 +6,6 @@ defaults are :func:`processing.anomalies.default_footprint`'s and README's "Cove
 
 from __future__ import annotations
 
-from .errors import SurveyError
-
 __all__ = ["add_coverage_options", "coverage_options", "coverage_text"]
 
 
@@ -38,13 +36,11 @@ def add_coverage_options(p):
     )
 
 
-def coverage_options(args, single=True):
-    """The coverage options as :func:`processing.workflow.process_survey` takes them."""
-    if not single and args.boundary is not None:
-        raise SurveyError(
-            "--boundary gives the boundary of one survey file, and several were named",
-            fix="process each survey with its own --boundary",
-        )
+def coverage_options(args):
+    """The coverage options as :func:`processing.workflow.process_survey` takes them.
+
+    For a campaign, ``boundary`` is the site's (:func:`processing.workflow.process_campaign`).
+    """
     return {
         "footprint": args.footprint,
         "boundary": args.boundary,

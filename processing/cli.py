@@ -19,11 +19,11 @@ import argparse
 import sys
 from pathlib import Path
 
+from ._cli_campaign import cmd_campaign
 from ._cli_coverage import add_coverage_options, coverage_options, coverage_text
 from ._cli_inputs import (
     add_positions_option,
     add_sensor_separation_option,
-    columns_from,
     number_or_text,
     read_input,
 )
@@ -314,7 +314,7 @@ def _cmd_process(args):
             fix="process each sensor file with its own GNSS log",
         )
     separation = check_sensor_separation(args.sensor_separation)
-    swept = coverage_options(args, single and not args.scheduler)
+    swept = coverage_options(args)
     if not single or args.scheduler:
         if separation is not None:
             raise ValueRangeError(
@@ -322,12 +322,7 @@ def _cmd_process(args):
                 "not to a campaign",
                 fix="process the two-sensor file on its own with --sensor-separation",
             )
-        if args.qc_settings is not None:
-            raise SurveyError(
-                "--qc-settings applies to one survey file, not to a campaign",
-                fix="process the survey on its own; a campaign's surveys get the default QC",
-            )
-        return _cmd_campaign(args)
+        return cmd_campaign(args, _process_options(args), swept)
     # several EMI gates: the first is gridded (the others are fitted)
     first = emi_gates(args.emi_channel, args.gate_times)[0][:1]
     channels = [c for c in (*first, args.mag_channel) if c is not None]
@@ -409,29 +404,6 @@ def _process_options(args):
         "sensor_offsets": args.sensor_offset,
         "gate_times": args.gate_times,
     }
-
-
-def _cmd_campaign(args):
-    """Several surveys (files, folders, globs): one GeoPackage each plus a campaign index."""
-    from .workflow import process_campaign
-
-    campaign = process_campaign(
-        args.survey,
-        args.out,
-        scheduler=args.scheduler,
-        overwrite=args.overwrite,
-        crs=args.crs,
-        columns=columns_from(args) or None,
-        **_process_options(args),
-    )
-    failed = campaign.summary[campaign.summary["error"] != ""]
-    for row in failed.itertuples():
-        print(f"cartgps process: error: {row.error}", file=sys.stderr)
-    print(
-        f"{len(campaign.summary) - len(failed)} of {len(campaign.summary)} surveys processed; "
-        f"campaign index {campaign.index}"
-    )
-    return 2 if len(failed) else 0
 
 
 def _progress_printer():

@@ -30,6 +30,7 @@ __all__ = [
     "FOOTPRINTS",
     "HULL_SPACINGS",
     "default_footprint",
+    "gap_table",
     "swath",
     "survey_coverage",
     "track_hull",
@@ -287,7 +288,28 @@ class Coverage:
     parameters: dict = field(default_factory=dict)
 
 
-def _gap_table(boundary, covered, min_gap_area):
+def gap_table(boundary, covered, min_gap_area):
+    """The polygons of ``boundary`` that ``covered`` leaves out, larger than ``min_gap_area``.
+
+    Parameters
+    ----------
+    boundary, covered : shapely.Geometry
+        The survey boundary and the swept area, in one projected CRS (m).
+    min_gap_area : float
+        Gaps of this area (m²) or smaller are dropped.
+
+    Returns
+    -------
+    pandas.DataFrame
+        :attr:`Coverage.gaps`' columns, largest first.
+
+    Examples
+    --------
+    >>> import shapely
+    >>> gaps = gap_table(shapely.box(0, 0, 10, 2), shapely.box(0, 0, 10, 1), 0.5)
+    >>> len(gaps), float(gaps.area_m2[0]), float(gaps.width_m[0])
+    (1, 10.0, 1.0)
+    """
     import shapely
 
     columns = ["gap_id", "area_m2", "width_m", "easting", "northing", "geometry"]
@@ -389,7 +411,7 @@ def survey_coverage(
             )
     inside = shapely.intersection(covered, boundary).area
     fraction = float(inside / boundary.area) if boundary.area > 0 else None
-    gaps = _gap_table(boundary, covered, min_gap_area)
+    gaps = gap_table(boundary, covered, min_gap_area)
     parameters = {
         "footprint_m": footprint,
         "min_gap_area_m2": min_gap_area,

@@ -43,6 +43,7 @@ from ._qgis_project import (
 )
 from ._rasters import grid_table_name
 from ._readers import FORMATS, read_survey
+from ._styles import write_styles
 
 __all__ = [
     "read_survey",
@@ -89,6 +90,7 @@ __all__ = [
     "lag_applied_in_matching",
     "write_geopackage",
     "write_provenance",
+    "write_styles",
     "OutputLocationError",
     "check_folder_writable",
     "location_error",

@@ -2,7 +2,10 @@
 
 :func:`process_campaign` runs :func:`processing.workflow.process_survey` (or only the
 correction) on every survey, writes one GeoPackage per survey, then a campaign
-index GeoPackage: one footprint polygon per survey with its summary figures.
+index GeoPackage: one footprint polygon per survey with its summary figures. Given the
+site's boundary polygon, each survey's gaps are those inside its own area and the site,
+and the index holds the site's gaps after every survey
+(:mod:`processing.workflow._campaign_coverage`).
 """
 
 from __future__ import annotations
@@ -91,6 +94,7 @@ class SurveyTask:
     options: tuple = ()
     reader: tuple = ()
     overwrite: bool = False
+    site: str | None = None
 
 
 def run_survey_task(task):
@@ -101,7 +105,8 @@ def run_survey_task(task):
     """
     from .._validation import check_layer_columns
     from ..io import FIXES_COLUMNS, read_survey, write_geopackage
-    from ._pipeline import process_survey
+    from ._campaign_coverage import survey_site_coverage, swept_wkb
+    from ._pipeline import field_qc, process_survey
 
     options = dict(task.options)
     row = {"survey": task.source, "geopackage": "", "error": ""}
@@ -109,20 +114,29 @@ def run_survey_task(task):
         survey = read_survey(task.source, **dict(task.reader))
         check_layer_columns(survey, FIXES_COLUMNS)  # before the work, not when writing it
         channels = options.get("emi_channel") or options.get("mag_channel")
+        sensors = {}
         if channels:
             result = process_survey(survey, **options)
             correction, grids, fits = result.correction, result.grids, result.fits
             # the deliverables, as ``cartgps process`` writes them for one survey
             extra = dict(anomalies=result.anomalies, qc=result.qc, targets=result.targets)
-            extra["coverage_gaps"] = result.coverage.gaps
+            cover = result.coverage
+            sensors = {k: result.parameters.get(k) for k in ("emi_channel", "mag_channel")}
         else:
-            from ..anomalies import survey_qc
             from ..positioning import correct
 
             keep = ("method", "antenna_height", "antenna_offset", "lag", "lag_distance")
             keep += ("wheelbase", "track_width")
             correction = correct(survey, **{k: v for k, v in options.items() if k in keep})
-            grids, fits, extra = {}, None, {"qc": survey_qc(survey, correction)}
+            grids, fits, cover = {}, None, None
+        if cover is None or task.site is not None:  # the site's polygon clips its own hull
+            cover = survey_site_coverage(survey, correction, sensors, options, task.site)
+        if not channels:  # the positions' QC; the footprint the line spacing's objective
+            qc = field_qc(
+                survey, correction, {}, options.get("qc_settings"), cover.parameters["footprint_m"]
+            )
+            extra = {"qc": qc}
+        record = {**options, "qc_settings": _settings_record(options.get("qc_settings"))}
         write_geopackage(
             task.out,
             survey,
@@ -130,7 +144,8 @@ def run_survey_task(task):
             grids,
             fits,
             overwrite=task.overwrite,
-            parameters={"command": "process", **options},
+            parameters={"command": "process", **record, **cover.parameters},
+            coverage_gaps=cover.gaps,
             **extra,
         )
     except OutputLocationError:
@@ -154,10 +169,23 @@ def run_survey_task(task):
         n_anomalies=len(extra.get("anomalies", ())),
         n_fits=0 if fits is None else len(fits),
         footprint=_footprint(east[ok], north[ok]),
+        swept=swept_wkb(cover),
+        footprint_m=cover.parameters["footprint_m"],
+        coverage_fraction=cover.fraction,
+        coverage_gap_count=len(cover.gaps),
         n_targets=len(extra.get("targets", ())),
         qc_failed=", ".join(extra["qc"].failed["check"]),
     )
     return row
+
+
+def _settings_record(settings):
+    """The QC settings as the parameters record them (their fields; None: the defaults)."""
+    if settings is None:
+        return None
+    from dataclasses import asdict
+
+    return asdict(settings)
 
 
 def _footprint(east, north):
@@ -180,11 +208,17 @@ class Campaign:
         One row per survey (also the index layer's attributes).
     index : Path
         The campaign index GeoPackage.
+    parameters : dict
+        The options, the scheduler and ``site_coverage`` (the site's coverage figures,
+        ``{}`` without a boundary).
+    site_gaps : pandas.DataFrame or None
+        The site's gaps after every survey (the index's ``coverage_gaps``), with a boundary.
     """
 
     summary: pd.DataFrame
     index: Path
     parameters: dict = field(default_factory=dict)
+    site_gaps: pd.DataFrame | None = None
 
 
 def process_campaign(
@@ -196,6 +230,7 @@ def process_campaign(
     overwrite=False,
     crs=None,
     columns=None,
+    boundary=None,
     **options,
 ):
     """Process many surveys as independent Dask tasks and write a campaign index.
@@ -216,10 +251,19 @@ def process_campaign(
         Replace existing outputs.
     crs, columns
         Passed to :func:`processing.read_survey`.
+    boundary : str or Path, optional
+        The site's boundary, a polygon file in any CRS (:func:`processing.io.read_boundary`).
+        Each survey's coverage gaps are those of its own concave hull within the site
+        (:func:`~processing.workflow._campaign_coverage.survey_site_coverage`); the index
+        gains the layer ``coverage_gaps``: the site less every survey's swept area, and
+        the site's coverage in ``parameters`` (``site_coverage_fraction``, ...), when the
+        surveys share one CRS (else ``site_coverage_reason`` says why not). A survey that
+        lies outside the site is a failed survey, its row saying so.
     **options
         Passed to :func:`processing.workflow.process_survey` (channels, heights,
-        field, spacing, method, antenna geometry). Without a channel only the
-        positions are corrected.
+        field, spacing, method, antenna geometry, ``qc_settings``, ``footprint``,
+        ``min_gap_area``). Without a channel only the positions are corrected (with
+        their QC and coverage).
 
     Returns
     -------
@@ -231,6 +275,10 @@ def process_campaign(
     from ..io import GPKG_VERSION, write_provenance
 
     paths = expand_surveys(surveys)
+    if boundary is not None:  # one bad site file is one message, before any work
+        from ..io import read_boundary
+
+        read_boundary(boundary, crs) if crs is not None else _check_file(boundary)
     out_dir = Path(out_dir)
     if out_dir.suffix.lower() == ".gpkg":
         raise OutputError(
@@ -256,6 +304,7 @@ def process_campaign(
             tuple(sorted(options.items())),
             reader,
             overwrite,
+            None if boundary is None else str(Path(boundary).resolve()),
         )
         for p in paths
     ]
@@ -284,9 +333,12 @@ def process_campaign(
             geoms.append(geom)
     else:
         geoms = [None] * len(summary)
-    table = summary.drop(columns=[c for c in ("footprint", "crs") if c in summary])
+    site_gaps, site = _site(boundary, summary, good, crss, target, options)
+    table = summary.drop(columns=[c for c in ("footprint", "crs", "swept") if c in summary])
     layer = geopandas.GeoDataFrame(table, geometry=geoms, crs=target)
     import pyogrio
+
+    from ..io import write_styles
 
     with writing([index], overwrite=overwrite) as (tmp,):
         pyogrio.write_dataframe(
@@ -298,12 +350,53 @@ def process_campaign(
             promote_to_multi=True,
             dataset_options={"VERSION": GPKG_VERSION},
         )
+        if site_gaps is not None:  # the site's gaps after every survey, hatched in QGIS
+            attributes = site_gaps.drop(columns="geometry")
+            gaps = geopandas.GeoDataFrame(attributes, geometry=list(site_gaps.geometry), crs=target)
+            pyogrio.write_dataframe(
+                gaps, tmp, layer="coverage_gaps", driver="GPKG", geometry_type="Polygon"
+            )
+            write_styles(tmp, ["coverage_gaps"])
         # a table of its own, not GDAL metadata: GDAL would mirror that into a .aux.xml
         write_provenance(
             tmp,
             {
-                "parameters": json.dumps(options, default=str),
+                "parameters": json.dumps(
+                    {**options, "boundary": None if boundary is None else str(boundary)},
+                    default=str,
+                ),
                 "surveys": json.dumps([str(p) for p in paths]),
+                "site_coverage": json.dumps(site),
             },
         )
-    return Campaign(table, index, {"options": options, "scheduler": str(scheduler)})
+    parameters = {"options": options, "scheduler": str(scheduler), "site_coverage": site}
+    return Campaign(table, index, parameters, site_gaps)
+
+
+def _check_file(boundary):
+    from ..errors import FormatError
+
+    if not Path(boundary).is_file():
+        raise FormatError(
+            "no such boundary file", path=boundary, fix="give the site's polygon file"
+        )
+
+
+def _site(boundary, summary, good, crss, target, options):
+    """The site's gaps and coverage after every survey (None, {} without a boundary)."""
+    import shapely
+
+    from ..io import read_boundary
+    from ._campaign_coverage import site_coverage
+
+    if boundary is None:
+        return None, {}
+    if len(crss) != 1:
+        why = "no survey was processed" if not crss else "the surveys are in different CRSs"
+        return None, {"site_coverage_reason": why}
+    polygon = read_boundary(boundary, target)
+    swept = [shapely.from_wkb(w) for w in good["swept"]]
+    gaps, site = site_coverage(
+        polygon, swept, options.get("min_gap_area"), list(good["footprint_m"])
+    )
+    return gaps, {"boundary_file": str(boundary), **site}
