@@ -216,6 +216,11 @@ def project_xml(path, file_name, crs, title, ranges=None):
         "qgis", {"version": _qgis_version(), "projectname": title, "saveUser": "cartgps"}
     )
     ET.SubElement(root, "homePath", {"path": ""})
+    if crs.geodetic_crs is None:
+        # a local site grid: QGIS 3.22 would place each layer on the Earth (its WGS 84 extent)
+        # as it loads it, fail, and warn "Cannot create transform"; trusted, it reads the
+        # extents this project stores (those of gpkg_contents) instead
+        ET.SubElement(root, "trust", {"active": "1"})
     ET.SubElement(root, "title").text = title
     _crs_element(ET.SubElement(root, "projectCrs"), crs)
     tree = ET.SubElement(root, "layer-tree-group")

@@ -232,3 +232,63 @@ def test_embedded_project_opens_every_layer_styled_and_the_grids_in_colour(
         assert view[0] <= box[0] and view[1] <= box[1] and view[2] >= box[2] and view[3] >= box[3]
     assert report["rendered"] and report["hues"] >= 8 and png.stat().st_size > 10_000
     assert sorted(p.name for p in tmp_path.rglob("*.aux.xml")) == []
+
+
+# the QGIS 3.22 message for drawing any layer in a CRS with no geodetic datum (reproduced with
+# a memory layer of the engineering CRS, no cartgps file involved): QGIS's, not the file's
+RENDER_ENGINEERING = (
+    "Cannot create transform between  and : No coordinate operations are available between "
+    "these two reference systems"
+)
+
+
+@pytest.fixture(scope="module")
+def local_grid(tmp_path_factory):
+    """A survey in a local site grid (metres, no CRS named) run through `cartgps process`."""
+    folder = tmp_path_factory.mktemp("qgis_local")
+    sim = realistic_survey(
+        sigma2=1e-5, seed=11, azimuth=40.0, origin=(100.0, 200.0), targets=TARGETS, crs=None
+    )
+    src = folder / "site.csv"
+    sim.data.to_csv(src, index=False)
+    out = folder / "site.gpkg"
+    run = subprocess.run(
+        [sys.executable, "-m", "processing.cli", "process", str(src), "--emi-channel", "EM61"]
+        + ["--mag-channel", "MAG", "--field-inclination", "65", "--field-declination", "2"]
+        + ["--out", str(out)],
+        capture_output=True,
+        text=True,
+        env={**os.environ, "TQDM_DISABLE": "1"},
+    )
+    assert run.returncode == 0, run.stderr
+    assert read_survey(src).crs.geodetic_crs is None  # the local grid: no Earth datum
+    return out
+
+
+def test_embedded_project_of_a_local_grid_opens_without_warnings(local_grid, artifacts):
+    png = artifacts / "qgis_local_project_render.png"
+    run = subprocess.run(
+        ["/usr/bin/python3", str(PROJECT_CHECK), str(local_grid), "site", str(png)],
+        capture_output=True,
+        text=True,
+        env={**os.environ, "QT_QPA_PLATFORM": "offscreen"},
+        timeout=300,
+    )
+    assert run.returncode == 0, run.stderr
+    report = json.loads(run.stdout)
+    assert report["qgis"].startswith("3.22") and report["read"]
+    # opening it warns of nothing: QGIS trusts the extents the project stores rather than
+    # try to place a local grid on the Earth
+    assert report["messages_on_read"] == []
+    layers = report["layers"]
+    assert {"targets", "coverage_gaps", "grid_em61"} <= set(layers)
+    for name, info in layers.items():
+        assert info["valid"] and info["crs"] == "", (name, info)
+    assert layers["coverage_gaps"]["same_as_layer_styles"]
+    assert layers["targets"]["labels"] and layers["grid_em61"]["hues"] >= 8
+    assert report["rendered"] and png.stat().st_size > 10_000
+    # what is left is QGIS 3.22 drawing in an engineering CRS, and opening the tables alone
+    # (without the project) to compare styles: QGIS computes their WGS 84 extent then
+    left = {m.removeprefix(": ") for m in report["messages"]}
+    alone = "Cannot create transform between  and EPSG:4326: No coordinate operations are "
+    assert left <= {RENDER_ENGINEERING, alone + "available between these two reference systems"}

@@ -208,3 +208,18 @@ def test_layers_of_other_writers_are_placed_and_styled_generically(small_survey,
     assert layers["targets"].find("renderer-v2") is not None
     assert layers["coverage_gaps"].get("geometry") == "Polygon"
     assert layers["coverage_gaps"].find("renderer-v2") is None  # no style: QGIS's default
+
+
+def test_a_local_grid_project_trusts_its_stored_extents(small_survey, tmp_path):
+    """No Earth datum: QGIS 3.22 is told to read the stored extents, not to place them on WGS 84."""
+    from processing import Survey
+    from processing.crs import LOCAL_CRS_WKT
+
+    local = Survey(
+        small_survey.fixes, table=small_survey.table, crs=LOCAL_CRS_WKT, roles=small_survey.roles
+    )
+    for survey, trusted in ((small_survey, False), (local, True)):
+        out = write_geopackage(tmp_path / f"{trusted}.gpkg", survey, correct(survey, "raw"))
+        root = project_root(out, str(trusted))
+        trust = root.find("trust")
+        assert (trust is not None and trust.get("active") == "1") == trusted

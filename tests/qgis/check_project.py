@@ -42,6 +42,10 @@ QgsApplication.messageLog().messageReceived.connect(on_message)
 project = QgsProject.instance()
 report = {"qgis": Qgis.QGIS_VERSION, "read": project.read(f"geopackage:{path}?projectName={name}")}
 root = project.layerTreeRoot()
+for node in root.findLayers():  # what opening the project does, before anything is drawn
+    node.layer().extent()
+app.processEvents()
+report["messages_on_read"] = list(messages)
 report["order"] = [node.layer().name() for node in root.findLayers()]
 report["visible"] = [node.layer().name() for node in root.findLayers() if node.isVisible()]
 report["crs"] = project.crs().authid()
