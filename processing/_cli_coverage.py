@@ -25,7 +25,8 @@ def add_coverage_options(p):
         default=None,
         metavar="FILE",
         help="the survey boundary: a polygon file (GeoPackage, GeoJSON, shapefile, any CRS); "
-        "default: the concave hull of the swept track",
+        "default: the concave hull of the swept track. For a campaign, the site's polygon: each "
+        "survey's gaps within it, the site's gaps after every survey in the index",
     )
     p.add_argument(
         "--min-gap-area",
