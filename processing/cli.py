@@ -19,11 +19,11 @@ import argparse
 import sys
 from pathlib import Path
 
+from ._cli_campaign import cmd_campaign
 from ._cli_coverage import add_coverage_options, coverage_options, coverage_text
 from ._cli_inputs import (
     add_positions_option,
     add_sensor_separation_option,
-    columns_from,
     number_or_text,
     read_input,
 )
@@ -314,7 +314,7 @@ def _cmd_process(args):
             fix="process each sensor file with its own GNSS log",
         )
     separation = check_sensor_separation(args.sensor_separation)
-    swept = coverage_options(args, single and not args.scheduler)
+    swept = coverage_options(args)
     if not single or args.scheduler:
         if separation is not None:
             raise ValueRangeError(
@@ -322,12 +322,7 @@ def _cmd_process(args):
                 "not to a campaign",
                 fix="process the two-sensor file on its own with --sensor-separation",
             )
-        if args.qc_settings is not None:
-            raise SurveyError(
-                "--qc-settings applies to one survey file, not to a campaign",
-                fix="process the survey on its own; a campaign's surveys get the default QC",
-            )
-        return _cmd_campaign(args)
+        return cmd_campaign(args, _process_options(args), swept)
     # several EMI gates: the first is gridded (the others are fitted)
     first = emi_gates(args.emi_channel, args.gate_times)[0][:1]
     channels = [c for c in (*first, args.mag_channel) if c is not None]
@@ -411,29 +406,6 @@ def _process_options(args):
     }
 
 
-def _cmd_campaign(args):
-    """Several surveys (files, folders, globs): one GeoPackage each plus a campaign index."""
-    from .workflow import process_campaign
-
-    campaign = process_campaign(
-        args.survey,
-        args.out,
-        scheduler=args.scheduler,
-        overwrite=args.overwrite,
-        crs=args.crs,
-        columns=columns_from(args) or None,
-        **_process_options(args),
-    )
-    failed = campaign.summary[campaign.summary["error"] != ""]
-    for row in failed.itertuples():
-        print(f"cartgps process: error: {row.error}", file=sys.stderr)
-    print(
-        f"{len(campaign.summary) - len(failed)} of {len(campaign.summary)} surveys processed; "
-        f"campaign index {campaign.index}"
-    )
-    return 2 if len(failed) else 0
-
-
 def _progress_printer():
     """Progress of long work on stderr via tqdm (silent with TQDM_DISABLE=1)."""
     from ._progress import as_progress
@@ -457,6 +429,9 @@ def _cmd_report(args):
         "spacing": args.spacing,
         "lag": args.lag,
         "lag_distance": args.lag_distance,
+        # the deliverables' options as process takes them (checked before the kernel)
+        "qc_settings": args.qc_settings,
+        **coverage_options(args),
     }
     # refused before the survey is read (run_report checks the rest before its kernel)
     check_report_options(**params)
@@ -611,6 +586,8 @@ def build_parser():
         help="GPS antenna height above the ground point along the mast (m, 0 to 5)",
     )
     _lag_options(p, estimated=True)
+    add_qc_option(p)
+    add_coverage_options(p)
     p.add_argument("--kernel", default="python3", help="Jupyter kernel name (default python3)")
     p.set_defaults(func=_cmd_report)
 
