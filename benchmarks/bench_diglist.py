@@ -2,11 +2,14 @@
 
 For each set-up and seed a survey is simulated (:func:`held_out.no_imu_survey`'s terrain,
 targets and layout, each seed its own), processed as ``cartgps process`` does, and each
-true target is matched to its nearest listed target. The table gives, per set-up, the
-share of true targets within that row's ``radius_95_m`` (the position-error model
-propagated through the fit) and within ``radius_95_fit_m`` (the fits' own covariance, no
-position error beyond the per-reading data errors), the median ``radius_95_m`` and the
-listed targets per true one. A well-calibrated radius holds about 95 %.
+true target is matched to its nearest listed target (rows of ``status`` "listed" only:
+``low confidence`` rows are not dug). The table gives, per set-up, the share of true
+targets within that row's ``radius_95_m`` (the position-error model propagated through
+the fit) and within ``radius_95_fit_m`` (the fits' own covariance, no position error
+beyond the per-reading data errors), the median ``radius_95_m``, the listed targets per
+true one, the low-confidence rows per true one (not counted), and the share of true
+targets with a listed row within 0.5 m (none dropped). A well-calibrated radius holds
+about 95 %.
 
 Run: ``.venv/bin/python benchmarks/bench_diglist.py [--seeds 1201,1202,1203]`` (minutes).
 """
@@ -59,7 +62,12 @@ def survey(seed, noisy, interval, lag, sigma2=1e-4):
 
 
 def score(sim, targets):
-    """Per true target: distance to the nearest listed target and that row's radii."""
+    """Per true target: distance to the nearest listed target and that row's radii.
+
+    Only rows of ``status`` "listed" count; ``low confidence`` rows are not dug.
+    """
+    if "status" in targets:
+        targets = targets[targets["status"] == "listed"]
     rows = []
     for t in sim.targets.itertuples():
         d = np.hypot(targets.easting_m - t.target_easting, targets.northing_m - t.target_northing)
@@ -78,7 +86,7 @@ def main(seeds):
     """Run every set-up on every seed and print the table."""
     summary = []
     for name, (noisy, mast, interval, lag) in SETUPS.items():
-        scores, radii, listed, true = [], [], 0, 0
+        scores, radii, listed, low, true = [], [], 0, 0, 0
         for seed in seeds:
             sim = survey(seed, noisy, interval, lag)
             start = time.perf_counter()
@@ -92,8 +100,9 @@ def main(seeds):
             )
             s = score(sim, result.targets)
             scores.append(s)
-            radii.extend(result.targets.radius_95_m)
-            listed += len(result.targets)
+            radii.extend(result.targets.radius_95_m[result.targets["status"] == "listed"])
+            listed += int((result.targets["status"] == "listed").sum())
+            low += int((result.targets["status"] != "listed").sum())
             true += len(sim.targets)
             print(
                 f"{name} seed {seed}: {np.mean(s.distance <= s.radius_95):.0%} within radius_95, "
@@ -110,6 +119,8 @@ def main(seeds):
                 "within fit-only radius": f"{np.mean(s.distance <= s.radius_fit):.1%}",
                 "median radius_95 (m)": f"{np.nanmedian(radii):.3f}",
                 "listed per true": f"{listed / true:.2f}",
+                "low confidence per true": f"{low / true:.2f}",
+                "true with a listed row within 0.5 m": f"{np.mean(s.distance <= 0.5):.1%}",
             }
         )
     table = pd.DataFrame(summary)

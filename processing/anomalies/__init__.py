@@ -25,6 +25,8 @@ from ._coverage import (
 )
 from ._diglist import (
     DIGLIST_COLUMNS,
+    LISTED,
+    LOW_CONFIDENCE,
     MATCH_FLOOR,
     MATCH_MAX,
     TOI_RATIO,
@@ -127,6 +129,8 @@ __all__ = [
     "swath",
     "track_hull",
     "DIGLIST_COLUMNS",
+    "LISTED",
+    "LOW_CONFIDENCE",
     "MATCH_FLOOR",
     "MATCH_MAX",
     "TOI_RATIO",

@@ -6,7 +6,8 @@
    :func:`processing.anomalies.target_covariance`: the instrument noise (inflated by any
    misfit beyond it) and the correction's own position-error model
    (:class:`processing.anomalies.PositionErrorModel`) propagated through the fit, the part
-   common to the window's readings included.
+   common to the window's readings included; jointly with the fits its window's data also
+   see (the joint fit's marginal covariance, not the one with its neighbours held fixed).
 2. **Merging.** An EMI and a magnetic fit of the same item become one row. Fits are paired
    one to one (``scipy.optimize.linear_sum_assignment`` on their horizontal distances),
    a pair only when its distance is within :data:`MATCH_FLOOR` or within the 99 % circle
@@ -15,19 +16,29 @@
    position and depth weight the two fits by the inverse of their channel-specific (noise)
    covariance; the position error both channels share (one antenna) does not average out,
    so it is added to the merged covariance in full (GLS with a shared error). Two fits
-   further apart than their noise allows scale the merged noise covariance by χ²/3 (the
-   Particle Data Group's rule for inconsistent measurements).
+   further apart than their noise allows show an error of the fits themselves (a dipole
+   that fits one channel wrongly): its variance, estimated from the gap by the method of
+   moments (DerSimonian-Laird, horizontally and in depth apart), is added to each fit's
+   noise before they are merged, and any gap left beyond that scales the merged noise
+   covariance by χ²/3 (the Particle Data Group's rule for inconsistent measurements).
 3. **radius_95** (m) is the radius of the circle about the listed position holding 95 % of
    the bivariate normal of its horizontal covariance (:func:`processing.anomalies.radius_95`).
 4. **Rank.** First how confidently the item is ordnance-like (``toi``): with an EMI fit,
    ``toi_probability`` = P(m2/m1 ≥ :data:`TOI_RATIO`) under a normal of the fitted ratio
    and its propagated sd (the report: UXO have 2 ≤ m2/m1 ≤ 10); ``likely`` (≥ 0.9) before
    ``uncertain`` (0.1-0.9) and ``unknown`` (magnetic only) together, before ``unlikely``
-   (< 0.1). Within a class, by apparent size: the peak signal-to-noise ratio carried to the
+   (< 0.1); low-confidence rows (step 5) after all of them. Within a class, by
+   apparent size: the peak signal-to-noise ratio carried to the
    sensor's closest approach, ``snr · ((depth + h) / h)^p`` (``p`` 6 for EMI, 3 for a
    magnetic field; ``h`` the sensor height), the larger channel's: a deep item giving
    the same signal as a shallow one is the bigger one. Ties go to the smaller target_id.
-5. **target_id** ``T0001``, ... numbers the items in the order of their first fit: those an
+5. **status.** A row is :data:`LISTED` (the crew digs it; the rows the acceptance counts)
+   unless one channel alone saw it and its fit's peak is below the pick threshold
+   (``AnomalySettings.n_sigma``) in units of the RMS misfit the fit left
+   (``signal_to_misfit``): such a row is :data:`LOW_CONFIDENCE`, kept for the analyst
+   and ranked after every listed row (as likely the residual's own wiggle as an item).
+   A row both channels saw is listed however weak.
+6. **target_id** ``T0001``, ... numbers the items in the order of their first fit: those an
    EMI fit saw by ``emi_fit_id``, then magnetic-only ones by ``mag_fit_id``. The fit ids are
    the rows of the fits table (``fit_id``), which the same survey and parameters give
    alike, so a rerun gives the same ids; the id does not depend on the rank.
@@ -46,6 +57,8 @@ from ._target_errors import radius_95, target_covariance
 
 __all__ = [
     "DIGLIST_COLUMNS",
+    "LISTED",
+    "LOW_CONFIDENCE",
     "MATCH_FLOOR",
     "MATCH_MAX",
     "TOI_RATIO",
@@ -59,6 +72,12 @@ MATCH_FLOOR = 0.25
 #: Nor are fits farther apart than this (m) one item, however uncertain: held-out targets
 #: come as close as 0.6 m, so a single gate of 1 m would merge neighbours.
 MATCH_MAX = 1.0
+#: ``status`` of a row the crew digs (the rows the dig list's acceptance counts).
+LISTED = "listed"
+#: ``status`` of a row seen by one channel only, whose peak is below the pick threshold
+#: (``AnomalySettings.n_sigma``) in units of the RMS misfit its fit left: as likely the
+#: misfit's own wiggle as an item. Kept, ranked after every listed row, not counted.
+LOW_CONFIDENCE = "low confidence"
 #: Polarisability ratio m2/m1 at and above which an EMI target is ordnance-like.
 TOI_RATIO = 2.0
 # the 99 % point of a chi-square with 2 degrees of freedom: the pairing gate's circle
@@ -70,6 +89,7 @@ _TOI_ORDER = {"likely": 0, "uncertain": 1, "unknown": 1, "unlikely": 2}
 DIGLIST_COLUMNS = (
     "rank",
     "target_id",
+    "status",
     "latitude",
     "longitude",
     "easting_m",
@@ -90,6 +110,7 @@ DIGLIST_COLUMNS = (
     "emi_fit_id",
     "mag_fit_id",
     "match_distance_m",
+    "signal_to_misfit",
     "emi_misfit",
     "mag_misfit",
     "emi_coherence",
@@ -134,10 +155,10 @@ def match_fits(emi, mag):
 
 
 def _fit_errors(fits, channels, model, velocity, settings):
-    """Per fits-table row: (covariance, noise covariance, fit covariance, snr) as arrays."""
+    """Per fits-table row: (covariance, noise and fit covariance, snr, signal to misfit)."""
     n = len(fits)
     cov, noise, own = (np.full((n, 3, 3), np.nan) for _ in range(3))
-    snr = np.full(n, np.nan)
+    snr, peak = np.full(n, np.nan), np.full(n, np.nan)
     by_name = {c.name: c for c in channels}
     for channel_name, rows in fits.groupby("channel", sort=False).indices.items():
         channel = by_name.get(channel_name)
@@ -155,12 +176,14 @@ def _fit_errors(fits, channels, model, velocity, settings):
                 speed,
                 weighted=settings.weighted(kind),
                 reach=settings.model_reach,
+                coupled=settings.min_signal,
             )
-            cov[row], noise[row], own[row], snr[row] = (
+            cov[row], noise[row], own[row], snr[row], peak[row] = (
                 err.covariance,
                 err.noise_covariance,
                 err.fit_covariance,
                 err.snr,
+                err.peak,
             )
     # rows without readings: the table's sd, with the model's whole error as common mode
     missing = ~np.all(np.isfinite(cov), axis=(1, 2))
@@ -176,12 +199,19 @@ def _fit_errors(fits, channels, model, velocity, settings):
         cov[missing] = table + common
         if "snr" in fits:  # a table that carries its own signal-to-noise ratio
             snr[missing] = fits.loc[missing, "snr"].to_numpy(float)
-    return cov, noise, own, snr
+    # the peak in units of the RMS misfit the fit left in its window (a joint fit's)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        contrast = peak / fits["misfit"].to_numpy(float)
+    return cov, noise, own, snr, contrast
 
 
 def _merge(x, noise, cov):
     """Two fits of one item merged: position and covariance (see the module's step 2)."""
     shared = [c - f for c, f in zip(cov, noise, strict=True)]
+    # what the gap shows beyond the noise is channel-specific: each fit's own error
+    excess = _between_channels(x, noise)
+    noise = [f + excess for f in noise]
+    cov = [c + excess for c in cov]
     try:
         inverse = [np.linalg.inv(f) for f in noise]
         merged_noise = np.linalg.inv(inverse[0] + inverse[1])
@@ -192,8 +222,8 @@ def _merge(x, noise, cov):
         return sum(w @ xi for w, xi in zip(weights, x, strict=True)), merged
     weights = [merged_noise @ w for w in inverse]
     position = sum(w @ xi for w, xi in zip(weights, x, strict=True))
-    # two fits further apart than their own errors allow: the merged error is scaled by
-    # the excess (the Particle Data Group's rule for inconsistent measurements)
+    # a gap the estimate above leaves beyond the errors (one gap estimates τ² roughly):
+    # the merged noise scaled by the excess (the Particle Data Group's rule)
     gap = x[0] - x[1]
     chi2 = float(gap @ np.linalg.solve(noise[0] + noise[1], gap))
     merged_noise = merged_noise * max(1.0, chi2 / len(gap))
@@ -201,6 +231,26 @@ def _merge(x, noise, cov):
     out = merged_noise + sum(w @ s @ w.T for w, s in zip(weights, shared, strict=True))
     out = out + weights[0] @ both @ weights[1].T + weights[1] @ both @ weights[0].T
     return position, 0.5 * (out + out.T)
+
+
+def _between_channels(x, noise):
+    """The error the two fits' gap shows beyond their noise, per fit (3, 3) (m²).
+
+    Two fits of one item differ by their channel-specific errors only (the position error
+    they share cancels): ``E[g gᵀ] = N₁ + N₂ + 2 τ² I`` for a gap ``g`` and an error ``τ``
+    each fit has beyond its noise (a dipole model that fits one channel wrongly). The
+    method-of-moments (DerSimonian-Laird) estimate, horizontally and in depth apart,
+    ``τ² = max(0, (|g|² − tr(N₁ + N₂)) / (2 d))`` (``d`` the axes), is added to each
+    fit's noise: fits that agree are merged as before, fits that disagree are weighted
+    more alike and their merged error spans the gap.
+    """
+    gap = np.asarray(x[0], float) - np.asarray(x[1], float)
+    total = noise[0] + noise[1]
+    tau2 = np.zeros(3)
+    for axes in ([0, 1], [2]):
+        spread = float(gap[axes] @ gap[axes]) - float(np.trace(total[np.ix_(axes, axes)]))
+        tau2[axes] = max(0.0, spread / (2 * len(axes))) if np.isfinite(spread) else 0.0
+    return np.diag(tau2)
 
 
 def _toi(row):
@@ -261,7 +311,9 @@ def dig_list(fits, channels=(), *, model, velocity=None, crs=None, heights=None,
     heights : dict of str to float, optional
         Sensor height (m) per kind (``emi``, ``mag``) for the apparent size; 0.4 and 0.3.
     settings : AnomalySettings, optional
-        The fits' settings (which kinds were weighted, the model reach).
+        The fits' settings (which kinds were weighted, the model reach, ``min_signal``: a
+        neighbour predicting that many noise sd in a fit's window is fitted with it, and
+        ``n_sigma``: the low-confidence threshold of ``signal_to_misfit``).
 
     Returns
     -------
@@ -290,7 +342,7 @@ def dig_list(fits, channels=(), *, model, velocity=None, crs=None, heights=None,
         return pd.DataFrame({c: pd.Series(dtype=float) for c in DIGLIST_COLUMNS})
     if "fit_id" not in fits:
         fits["fit_id"] = np.arange(len(fits))
-    cov, noise, own, snr = _fit_errors(fits, channels, model, velocity, settings)
+    cov, noise, own, snr, contrast = _fit_errors(fits, channels, model, velocity, settings)
     x = fits[["target_easting", "target_northing", "depth"]].to_numpy(float)
     kinds = fits["kind"].to_numpy(str)
     emi, mag = np.flatnonzero(kinds == "emi"), np.flatnonzero(kinds == "mag")
@@ -303,13 +355,29 @@ def dig_list(fits, channels=(), *, model, velocity=None, crs=None, heights=None,
     groups += [(None, int(j)) for j in mag if int(j) not in paired]
     records = [_target(fits, g, x, cov, noise, own, snr, heights) for g in groups]
     table = pd.DataFrame.from_records(records)
+    table["signal_to_misfit"] = [
+        float(np.nanmax([contrast[i] for i in g if i is not None]))
+        if np.isfinite([contrast[i] for i in g if i is not None]).any()
+        else np.nan
+        for g in groups
+    ]
+    # one channel's fit no stronger than the pick threshold over what the fits left
+    weak = (table["channels"] != "emi+mag") & (table["signal_to_misfit"] < settings.n_sigma)
+    table["status"] = np.where(weak, LOW_CONFIDENCE, LISTED)
     # target ids in the order of the first fit (EMI-seen by EMI fit id, then magnetic-only)
     first = np.where(
         table["emi_fit_id"].notna(), table["emi_fit_id"], 1e12 + table["mag_fit_id"].fillna(0)
     )
     table = table.iloc[np.argsort(first, kind="stable")].reset_index(drop=True)
     table["target_id"] = [f"T{k + 1:04d}" for k in range(len(table))]
-    order = np.lexsort((np.arange(len(table)), -table["size"].fillna(-np.inf), table["toi_class"]))
+    order = np.lexsort(
+        (
+            np.arange(len(table)),
+            -table["size"].fillna(-np.inf),
+            table["toi_class"],
+            table["status"] != LISTED,
+        )
+    )
     table = table.iloc[order].reset_index(drop=True)
     table["rank"] = np.arange(1, len(table) + 1)
     table["latitude"], table["longitude"] = _latlon(table["easting_m"], table["northing_m"], crs)

@@ -16,7 +16,9 @@ propagates it, linearised, through the fit: with ``A = (JᵀWJ)⁻¹JᵀW`` the 
 least-squares operator (``W`` the weights it used) and ``G`` the model's gradient with
 respect to the sensor's position, a position error ``ε`` shifts the parameters by
 ``−A·G·ε``, so their covariance is ``A (N + G Σ_ε Gᵀ) Aᵀ``: the noise ``N`` and the full,
-correlated position error ``Σ_ε``. :func:`radius_95` is the radius of the circle holding
+correlated position error ``Σ_ε``. ``A`` and ``G`` are the joint ones of the fit and the
+fits its window's data also see (backfitting converges to their joint fit): a close
+neighbour's parameters trade with its own, and holding them fixed understates its error. :func:`radius_95` is the radius of the circle holding
 95 % of the bivariate normal of a horizontal covariance. Lengths in metres
 (``docs/conventions.md``).
 """
@@ -187,6 +189,8 @@ class TargetError:
         (3, 3) the fit's own covariance (:attr:`processing.dipoles.DipoleFit.covariance`).
     snr : float
         Peak of the fitted model in its window over the instrument noise.
+    peak : float
+        Peak of the fitted model's magnitude in its window (data units).
     n_points : int
         Readings in the window.
     """
@@ -195,10 +199,11 @@ class TargetError:
     noise_covariance: np.ndarray
     fit_covariance: np.ndarray
     snr: float
+    peak: float
     n_points: int
 
 
-def target_covariance(channel, fit, model, velocity, *, weighted, reach=4.0):
+def target_covariance(channel, fit, model, velocity, *, weighted, reach=4.0, coupled=3.0):
     """Linearised covariance of a fit's (easting, northing, depth), position error included.
 
     Parameters
@@ -215,6 +220,10 @@ def target_covariance(channel, fit, model, velocity, *, weighted, reach=4.0):
         Whether the fit weighted each datum by ``channel.sd`` (else it weighted them alike).
     reach : float
         Other fits within this distance (m) are removed from the window's residual.
+    coupled : float
+        Other fits predicting at least this many noise sd in the fit's window are its
+        partners: their parameters enter the linearisation with its own (the joint fit's
+        marginal covariance), over the union of their windows. ``inf``: the fit alone.
 
     Returns
     -------
@@ -229,22 +238,44 @@ def target_covariance(channel, fit, model, velocity, *, weighted, reach=4.0):
     noise = float(np.nanmin(channel.sd)) if np.isfinite(channel.sd).any() else np.nan
     if index.size < 8 or not np.isfinite(noise):
         nan = np.full((3, 3), np.nan)
-        return TargetError(nan, nan, fit_cov, np.nan, int(index.size))
+        return TargetError(nan, nan, fit_cov, np.nan, np.nan, int(index.size))
+    values, _ = fit.jacobian(east[index], north[index], channel.height)
+    peak = float(np.max(np.abs(values)))
+    # the fits the data of this one's window also see were fitted with it (jointly, or
+    # by backfitting, which converges to the joint fit): their parameters trade with its
+    # own, so its covariance is the joint fit's marginal, over all their windows
+    members = [fit] + _coupled(channel, fit, index, coupled * noise)
+    index = window(east, north, ok, [fit_position(f) for f in members], channel.radius)
     e, n = east[index], north[index]
-    values, jac = fit.jacobian(e, n, channel.height)
-    jac = np.asarray(jac, float).reshape(index.size, -1)
+    jacobians = [np.asarray(f.jacobian(e, n, channel.height)[1], float) for f in members]
+    jac = np.hstack([j.reshape(index.size, -1) for j in jacobians])
     w = 1.0 / channel.sd[index] ** 2 if weighted else np.ones(index.size)
     operator = np.linalg.pinv(jac.T @ (jac * w[:, None]), rcond=1e-10) @ (jac * w[:, None]).T
     # the model depends on sensor - target: its gradient in the sensor's position is -J
-    gradient = -jac[:, :2]
+    gradient = -sum(j.reshape(index.size, -1)[:, :2] for j in jacobians)
     position = model.data_covariance(e, n, np.nan_to_num(velocity[index]), gradient)
     residual = channel.data[index] - model_near(
         channel.fits, east, north, channel.height, index, reach
     )
     noise_cov = _noise_covariance(operator, residual, index, noise)
     cov = noise_cov + operator @ position @ operator.T
-    snr = float(np.max(np.abs(values)) / noise)
-    return TargetError(cov[:3, :3], noise_cov[:3, :3], fit_cov, snr, int(index.size))
+    return TargetError(cov[:3, :3], noise_cov[:3, :3], fit_cov, peak / noise, peak, int(index.size))
+
+
+def _coupled(channel, fit, index, level):
+    """The channel's other fits whose model exceeds ``level`` somewhere in the window."""
+    e, n = channel.easting[index], channel.northing[index]
+    out = []
+    for other in channel.fits:
+        if other is fit:
+            continue
+        near = np.hypot(*(np.subtract(fit_position(other), fit_position(fit))))
+        if (
+            near <= 2 * channel.radius
+            and np.max(np.abs(other.predict(e, n, float(channel.height)))) >= level
+        ):
+            out.append(other)
+    return out
 
 
 def _noise_covariance(operator, residual, index, noise):

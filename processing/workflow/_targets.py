@@ -79,8 +79,10 @@ def survey_targets(survey, correction, channels, fits, settings, sensors):
     pandas.DataFrame
         :func:`processing.anomalies.dig_list`'s table. ``correction.parameters`` gains
         ``diglist_error_model`` (the model's fields), ``diglist_error_model_source``,
-        ``diglist_match_floor_m``, ``diglist_match_max_m``, ``diglist_toi_ratio`` and
-        ``diglist_radius_level``.
+        ``diglist_match_floor_m``, ``diglist_match_max_m``, ``diglist_toi_ratio``,
+        ``diglist_radius_level``, ``diglist_low_confidence_below`` (the signal-to-misfit
+        ratio under which a one-channel row is ``low confidence``) and the counts
+        ``diglist_listed``, ``diglist_low_confidence``.
     """
     fallback = max(settings.position_error("emi"), settings.position_error("mag"))
     model = PositionErrorModel.from_correction(correction.parameters, fallback=fallback)
@@ -109,5 +111,8 @@ def survey_targets(survey, correction, channels, fits, settings, sensors):
         diglist_match_max_m=MATCH_MAX,
         diglist_toi_ratio=TOI_RATIO,
         diglist_radius_level=0.95,
+        diglist_low_confidence_below=settings.n_sigma,
+        diglist_listed=int((table["status"] == "listed").sum()),
+        diglist_low_confidence=int((table["status"] != "listed").sum()),
     )
     return table

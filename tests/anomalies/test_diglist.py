@@ -9,11 +9,12 @@ from processing.anomalies import (
     MATCH_FLOOR,
     PositionErrorModel,
     dig_list,
+    fits_table,
     match_fits,
     radius_95,
     target_covariance,
 )
-from processing.dipoles import emi_response, fit_emi
+from processing.dipoles import emi_response, fit_emi, fit_seeded
 from processing.positioning import FittedChannel
 from processing.simulation import BuriedTarget, realistic_survey
 from processing.workflow import process_survey
@@ -272,3 +273,126 @@ def test_the_same_survey_gives_the_same_dig_list(small_survey):
         antenna_height=1.2,
     )
     pd.testing.assert_frame_equal(result.targets, again.targets)
+
+
+def _biased_pairs(rng, n, bias, emi_sd=0.01, mag_sd=0.03, common=0.02):
+    """n items 5 m apart, each fitted once per channel: a common shift (the antenna's
+    error, ``common`` per axis), each channel's noise, and in one channel (at random) a
+    model error of ``bias`` per axis that no fit's covariance states."""
+    rows = []
+    for k in range(n):
+        shift = rng.normal(0.0, common, 2)
+        biased = rng.integers(2)
+        for c, (kind, sd) in enumerate((("emi", emi_sd), ("mag", mag_sd))):
+            error = rng.normal(0.0, bias, 2) if c == biased else np.zeros(2)
+            p = np.array([5.0 * k, 0.0]) + shift + rng.normal(0.0, sd, 2) + error
+            rows.append((kind, p[0], p[1], 0.5 + rng.normal(0.0, sd),
+                         5.0 if kind == "emi" else np.nan, 100.0, sd))  # fmt: skip
+    table = _fits([r[:-1] for r in rows])
+    for col in ("target_easting_sd", "target_northing_sd", "depth_sd"):
+        table[col] = [r[-1] for r in rows]
+    return table
+
+
+def _coverage(table, n):
+    inside = []
+    for k in range(n):
+        d = np.hypot(table.easting_m - 5.0 * k, table.northing_m)
+        i = int(np.argmin(d.to_numpy()))
+        inside.append(d.iloc[i] <= table.radius_95_m.iloc[i])
+    return float(np.mean(inside))
+
+
+def test_merged_radius_states_a_model_error_the_channels_gap_shows():
+    """Brute force over simulated items: when one channel's fit is off by more than its
+    covariance says (a wrong dipole), the gap between the EMI and magnetic fits shows it
+    (the between-channel error, DerSimonian-Laird), and the merged radius_95 still holds
+    ~95 % of the items; the PDG scaling alone held 67 %. Without such an error it is as
+    before."""
+    n = 300
+    biased = dig_list(_biased_pairs(np.random.default_rng(5), n, 0.08), model=MODEL)
+    # 300 items: a share of 0.92 has an sd of 0.016
+    assert _coverage(biased, n) >= 0.88
+    clean = dig_list(_biased_pairs(np.random.default_rng(5), n, 0.0), model=MODEL)
+    assert _coverage(clean, n) >= 0.93
+    assert clean.radius_95_m.median() < 0.07  # noise and the shared 2 cm: not inflated
+
+
+def _weak_and_strong_channel():
+    """An EMI channel with a strong item and, 10 m away, one at 3 noise sd."""
+    e, n = _window()
+    noise = 0.2
+    rng = np.random.default_rng(3)
+    shape = dict(depth=0.5, m1=6.0, m2=30.0, axis_inclination=20.0, axis_azimuth=60.0)
+    fits, data = [], []
+    for x0, scale in ((0.0, 1.0), (10.0, None)):
+        clean = emi_response(e, n, 0.4, target_easting=0.0, target_northing=0.0, **shape)
+        scale = scale or 3.0 * noise / np.max(np.abs(clean))
+        values = scale * clean + rng.normal(0.0, noise, e.size)
+        fit = fit_emi(e + x0, n, 0.4, values, n_starts=2, noise=noise)
+        fits.append(fit)
+        data.append(values)
+    east, north = np.concatenate([e, e + 10.0]), np.concatenate([n, n])
+    values = np.concatenate(data)
+    channel = FittedChannel("EM61", values, np.full(values.size, noise), 0.4, tuple(fits),
+                            1.2, east, north, 0.0)  # fmt: skip
+    meta = {"kind": "emi", "channel": "EM61"}
+    return fits_table([(meta, f, 1) for f in fits]), channel
+
+
+def test_a_one_channel_fit_no_stronger_than_its_misfit_is_low_confidence():
+    """A fit whose peak is within the pick threshold (n_sigma) of the misfit it leaves is
+    kept, ranked after every listed row, as "low confidence"; a strong one is listed."""
+    from processing.anomalies import LISTED, LOW_CONFIDENCE, AnomalySettings
+
+    fits, channel = _weak_and_strong_channel()
+    table = dig_list(fits, [channel], model=MODEL)
+    by_fit = table.set_index("emi_fit_id")
+    assert by_fit.status[0] == LISTED and by_fit.signal_to_misfit[0] > 50
+    assert by_fit.status[1] == LOW_CONFIDENCE
+    assert by_fit.signal_to_misfit[1] < AnomalySettings().n_sigma
+    assert table.status.tolist() == [LISTED, LOW_CONFIDENCE]  # the weak one ranked last
+    # seen by both channels, the same weak fit is an item: listed
+    mag = fits.iloc[[1]].assign(kind="mag", channel="MAG", fit_id=2)
+    both = dig_list(pd.concat([fits, mag], ignore_index=True), [channel], model=MODEL)
+    assert (both.status == LISTED).all() and "emi+mag" in set(both.channels)
+
+
+@pytest.mark.slow
+def test_a_close_pair_has_the_joint_fits_covariance_as_brute_force_refits_show():
+    """Two EMI items 0.6 m apart, fitted jointly: the parameters of one trade with the
+    other's, so its position's spread over refits of fresh noise is the joint fit's
+    marginal (predicted within what a 30-refit sd allows, erring high), about three times
+    the conditional one (the other held fixed, ``coupled=inf``) the dig list used before."""
+    along = np.arange(-1.6, 1.6 + 1e-9, 0.05)
+    e, n = np.meshgrid(along, np.arange(-1.5, 1.5 + 1e-9, 0.25))
+    e, n = e.ravel(), n.ravel()
+    first = dict(target_easting=-0.3, target_northing=0.05, depth=0.55, m1=6.0, m2=30.0,
+                 axis_inclination=20.0, axis_azimuth=60.0)  # fmt: skip
+    second = dict(target_easting=0.3, target_northing=-0.05, depth=0.6, m1=5.0, m2=20.0,
+                  axis_inclination=-10.0, axis_azimuth=140.0)  # fmt: skip
+    noise = 0.5
+    clean = emi_response(e, n, 0.4, **first) + emi_response(e, n, 0.4, **second)
+    seeds = [(-0.3, 0.05), (0.3, -0.05)]
+    rng = np.random.default_rng(2)
+
+    def pair(k):
+        data = clean + rng.normal(0.0, noise, e.size)
+        fits = fit_seeded("emi", e, n, np.full(e.size, 0.4), data, seeds, max_extra=0,
+                          prune=False, seed=k, noise=np.full(e.size, noise)).dipoles  # fmt: skip
+        return data, tuple(sorted(fits, key=lambda f: f.parameters["target_easting"]))
+
+    refits = [pair(k)[1][0].parameters for k in range(30)]
+    observed = np.array([[p["target_easting"], p["target_northing"]] for p in refits])
+    observed = observed.std(axis=0, ddof=1)
+    data, fits = pair(99)
+    channel = FittedChannel("EM", data, np.full(e.size, noise), 0.4, fits, 1.2, e, n, 0.0)
+    nothing = PositionErrorModel(0.0)  # noise only: the refits have no position error
+    lag = np.full((e.size, 2), np.nan)
+    joint = target_covariance(channel, fits[0], nothing, lag, weighted=True)
+    predicted = np.sqrt(np.diag(joint.covariance)[:2])
+    # 30 refits: a sample sd within -25 % at ~97 %; the noise term is the larger of the
+    # white and the cluster-robust one, so it errs high
+    assert np.all(predicted >= 0.75 * observed) and np.all(predicted <= 1.6 * observed)
+    alone = target_covariance(channel, fits[0], nothing, lag, weighted=True, coupled=np.inf)
+    assert np.all(np.sqrt(np.diag(alone.covariance)[:2]) < 0.5 * observed)
