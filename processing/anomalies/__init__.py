@@ -26,6 +26,8 @@ from ._coverage import (
 )
 from ._diglist import (
     DIGLIST_COLUMNS,
+    LISTED,
+    LOW_CONFIDENCE,
     MATCH_FLOOR,
     MATCH_MAX,
     TOI_RATIO,
@@ -129,6 +131,8 @@ __all__ = [
     "gap_table",
     "track_hull",
     "DIGLIST_COLUMNS",
+    "LISTED",
+    "LOW_CONFIDENCE",
     "MATCH_FLOOR",
     "MATCH_MAX",
     "TOI_RATIO",
