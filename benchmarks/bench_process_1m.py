@@ -96,9 +96,12 @@ def share_found(fits, truth, kind):
     if not len(fits):
         return 0.0
     tree = cKDTree(np.column_stack([fits.target_easting, fits.target_northing]))
-    near = tree.query_ball_point(np.column_stack([truth.target_easting, truth.target_northing]), 0.25)
+    where = np.column_stack([truth.target_easting, truth.target_northing])
+    near = tree.query_ball_point(where, 0.25)
     depth = fits.depth.to_numpy()
-    found = [any(abs(depth[k] - d) <= 0.15 for k in ks) for ks, d in zip(near, truth.depth)]
+    found = [
+        any(abs(depth[k] - d) <= 0.15 for k in ks) for ks, d in zip(near, truth.depth, strict=True)
+    ]
     return float(np.mean(found))
 
 
@@ -122,7 +125,9 @@ def main():
         command += ["--emi-channel", "EM61", "--emi-height", "0.4", "--mag-channel", "MAG"]
         command += ["--mag-height", "0.3", "--field-inclination", str(FIELD[0])]
         command += ["--field-declination", str(FIELD[1]), "--antenna-height", "1.2"]
-        runs = [("every core", [])] + ([] if args.no_serial else [("--workers 1", ["--workers", "1"])])
+        runs = [("every core", [])]
+        if not args.no_serial:
+            runs.append(("--workers 1", ["--workers", "1"]))
         for name, extra in runs:
             out = tmp / f"process_{len(extra)}.gpkg"
             wall, rss = timed([*command, *extra, "--out", out])

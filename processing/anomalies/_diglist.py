@@ -219,9 +219,9 @@ def _merge(x, noise, cov):
         inverse = [np.linalg.pinv(c) for c in cov]
         merged = np.linalg.pinv(inverse[0] + inverse[1])
         weights = [merged @ w for w in inverse]
-        return sum(w @ xi for w, xi in zip(weights, x, strict=True)), merged
+        return _weighted(weights, x), merged
     weights = [merged_noise @ w for w in inverse]
-    position = sum(w @ xi for w, xi in zip(weights, x, strict=True))
+    position = _weighted(weights, x)
     # a gap the estimate above leaves beyond the errors (one gap estimates τ² roughly):
     # the merged noise scaled by the excess (the Particle Data Group's rule)
     gap = x[0] - x[1]
@@ -231,6 +231,19 @@ def _merge(x, noise, cov):
     out = merged_noise + sum(w @ s @ w.T for w, s in zip(weights, shared, strict=True))
     out = out + weights[0] @ both @ weights[1].T + weights[1] @ both @ weights[0].T
     return position, 0.5 * (out + out.T)
+
+
+def _weighted(weights, x):
+    """``Σ Wᵢ xᵢ`` for weights summing to the identity, taken about the first position.
+
+    The weights sum to the identity only to their rounding (worse when a covariance is
+    near singular); at UTM coordinates (4e6 m) that error times the coordinates moved a
+    merged target by kilometres. About ``x₀`` it multiplies the gap only.
+    """
+    origin = np.asarray(x[0], float)
+    return origin + sum(
+        w @ (np.asarray(xi, float) - origin) for w, xi in zip(weights, x, strict=True)
+    )
 
 
 def _between_channels(x, noise):

@@ -18,8 +18,9 @@ respect to the sensor's position, a position error ``ε`` shifts the parameters 
 ``−A·G·ε``, so their covariance is ``A (N + G Σ_ε Gᵀ) Aᵀ``: the noise ``N`` and the full,
 correlated position error ``Σ_ε``. ``A`` and ``G`` are the joint ones of the fit and the
 fits its window's data also see (backfitting converges to their joint fit): a close
-neighbour's parameters trade with its own, and holding them fixed understates its error. :func:`radius_95` is the radius of the circle holding
-95 % of the bivariate normal of a horizontal covariance. Lengths in metres
+neighbour's parameters trade with its own, and holding them fixed understates its error.
+:func:`radius_95` is the radius of the circle holding 95 % of the bivariate normal of a
+horizontal covariance. Lengths in metres
 (``docs/conventions.md``).
 """
 
@@ -28,6 +29,7 @@ from __future__ import annotations
 from dataclasses import asdict, dataclass
 
 import numpy as np
+import scipy.linalg
 from scipy.special import ndtr
 
 from .._validation import check_number
@@ -285,8 +287,10 @@ def _noise_covariance(operator, residual, index, noise):
     tail, ground that is not flat, an axis the dipole gets wrong) is correlated along each
     pass and does not average like noise; the cluster-robust sandwich ``A Ω Aᵀ`` with ``Ω``
     the outer products of each pass's residuals (consecutive rows of the window), scaled by
-    ``g / (g − 1)`` for ``g`` passes, counts it. The larger of the two (by the horizontal
-    trace) is taken: never less than the noise.
+    ``g / (g − 1)`` for ``g`` passes, counts it. The larger of the two is taken in every
+    direction (:func:`_at_least_both`): never less than the noise. The sandwich alone has
+    rank at most ``g``, so over two or three passes it states no error at all along some
+    direction; a merge weighting by its inverse then gave one fit all the weight there.
     """
     white = noise**2 * operator @ operator.T
     passes = np.split(np.arange(index.size), np.flatnonzero(np.diff(index) > 1) + 1)
@@ -294,7 +298,30 @@ def _noise_covariance(operator, residual, index, noise):
         return white
     weighted = np.stack([operator[:, rows] @ residual[rows] for rows in passes])
     robust = weighted.T @ weighted * len(passes) / (len(passes) - 1)
-    return robust if np.trace(robust[:2, :2]) > np.trace(white[:2, :2]) else white
+    return _at_least_both(white, robust)
+
+
+def _at_least_both(first, second):
+    """The least covariance no smaller than either in any direction (m², parameters' units).
+
+    With ``V`` the generalised eigenvectors of ``second v = λ first v`` (``Vᵀ first V = I``,
+    ``Vᵀ second V = Λ``), ``V⁻ᵀ max(Λ, I) V⁻¹`` takes the larger variance along each of
+    the directions both are diagonal in: ``uᵀ M u ≥ max(uᵀ first u, uᵀ second u)`` for
+    every ``u``. ``first`` must be positive definite; when it is not, their sum stands in.
+
+    Examples
+    --------
+    >>> _at_least_both(np.diag([4.0, 1.0]), np.diag([1.0, 9.0]))
+    array([[4., 0.],
+           [0., 9.]])
+    """
+    try:
+        values, vectors = scipy.linalg.eigh(second, first)
+        inverse = np.linalg.inv(vectors)
+    except (np.linalg.LinAlgError, ValueError):
+        return first + second
+    out = inverse.T @ (np.maximum(values, 1.0)[:, None] * inverse)
+    return 0.5 * (out + out.T)
 
 
 def _fit_block(fit):

@@ -14,7 +14,7 @@ from processing.anomalies import (
     radius_95,
     target_covariance,
 )
-from processing.dipoles import emi_response, fit_emi, fit_seeded
+from processing.dipoles import emi_response, fit_emi, fit_mag, fit_seeded, mag_anomaly
 from processing.positioning import FittedChannel
 from processing.simulation import BuriedTarget, realistic_survey
 from processing.workflow import process_survey
@@ -396,3 +396,51 @@ def test_a_close_pair_has_the_joint_fits_covariance_as_brute_force_refits_show()
     assert np.all(predicted >= 0.75 * observed) and np.all(predicted <= 1.6 * observed)
     alone = target_covariance(channel, fits[0], nothing, lag, weighted=True, coupled=np.inf)
     assert np.all(np.sqrt(np.diag(alone.covariance)[:2]) < 0.5 * observed)
+
+
+def _two_pass_item(origin):
+    """An item seen by EMI and magnetics on two passes only, beside a neighbour neither fit
+    models (a misfit correlated along each pass), at easting/northing ``origin`` + local."""
+    along = np.arange(-1.2, 1.2 + 1e-9, 0.05)
+    e, n = np.meshgrid(along, [-0.15, 0.15])
+    e, n = e.ravel() + origin[0], n.ravel() + origin[1]
+    item = dict(target_easting=origin[0] + 0.05, target_northing=origin[1] + 0.02, depth=0.5)
+    neighbour = dict(target_easting=origin[0] + 1.5, target_northing=origin[1] + 0.5, depth=0.7)
+    rng = np.random.default_rng(8)
+    shape = dict(m1=6.0, m2=30.0, axis_inclination=20.0, axis_azimuth=60.0)
+    emi = emi_response(e, n, 0.4, **item, **shape) + emi_response(e, n, 0.4, **neighbour, **shape)
+    emi = emi + rng.normal(0.0, 0.1, e.size)
+    field = dict(field_inclination=65.0, field_declination=2.0)
+    mag = mag_anomaly(e, n, 0.3, **item, moment=(0.4, 0.8, -1.0), **field)
+    mag = mag + mag_anomaly(e, n, 0.3, **neighbour, moment=(0.1, -0.2, -0.3), **field)
+    mag = mag + rng.normal(0.0, 0.05, e.size)
+    emi_fit = fit_emi(e, n, 0.4, emi, n_starts=2, noise=0.1)
+    mag_fit = fit_mag(e, n, 0.3, mag, n_starts=2, noise=0.05, **field)
+    channels = [
+        FittedChannel("EM61", emi, np.full(e.size, 0.1), 0.4, (emi_fit,), 1.2, e, n, 0.0),
+        FittedChannel("MAG", mag, np.full(e.size, 0.05), 0.3, (mag_fit,), 1.2, e, n, 0.0),
+    ]
+    table = fits_table([({"kind": "emi", "channel": "EM61"}, emi_fit, 1),
+                        ({"kind": "mag", "channel": "MAG"}, mag_fit, 1)])  # fmt: skip
+    return table, channels
+
+
+def test_the_dig_list_does_not_depend_on_where_the_site_is():
+    """The same item at a local origin and at UTM coordinates (4.4e6 m) lists the same
+    relative position and error. Over two passes the cluster-robust noise covariance has
+    rank two; merging by its inverse moved the UTM item by kilometres (12 km deep)."""
+    rows, errors = [], []
+    for origin in ((0.0, 0.0), (500300.0, 4400800.0)):
+        table, channels = _two_pass_item(origin)
+        listed = dig_list(table, channels, model=MODEL)
+        assert len(listed) == 1 and listed.channels[0] == "emi+mag"
+        rows.append([listed.easting_m[0] - origin[0], listed.northing_m[0] - origin[1],
+                     listed.depth_m[0], listed.radius_95_m[0]])  # fmt: skip
+        fit = channels[0].fits[0]
+        err = target_covariance(channels[0], fit, MODEL, np.full((channels[0].data.size, 2), np.nan),
+                                weighted=True)  # fmt: skip
+        errors.append(err.noise_covariance)
+    np.testing.assert_allclose(rows[0], rows[1], atol=1e-4)
+    assert np.hypot(rows[0][0] - 0.05, rows[0][1] - 0.02) < 0.1 and abs(rows[0][2] - 0.5) < 0.1
+    for noise in errors:  # a covariance: no direction without error
+        assert np.linalg.eigvalsh(noise).min() > 1e-6 * np.trace(noise)
