@@ -304,7 +304,7 @@ def _cmd_process(args):
     )
     # a campaign without a channel corrects positions only
     check_process_options(
-        require_channel=single and not args.scheduler,
+        require_channel=single,
         path=args.survey[0] if single else None,
         **_process_options(args),
     )
@@ -314,8 +314,8 @@ def _cmd_process(args):
             fix="process each sensor file with its own GNSS log",
         )
     separation = check_sensor_separation(args.sensor_separation)
-    swept = coverage_options(args, single and not args.scheduler)
-    if not single or args.scheduler:
+    swept = coverage_options(args, single)
+    if not single:
         if separation is not None:
             raise ValueRangeError(
                 "--sensor-separation (sensor_separation) applies to one survey file, "
@@ -344,8 +344,9 @@ def _cmd_process(args):
         options["lag"] = 0.0
     # checked here too, so that a bad option is refused before the progress bar is drawn
     check_process_options(survey, **options)
+    where = {"workers": args.workers, "scheduler": args.scheduler}  # of the anomaly groups
     result = process_survey(
-        survey, **options, **swept, qc_settings=qc_settings, progress=_progress_printer()
+        survey, **options, **swept, **where, qc_settings=qc_settings, progress=_progress_printer()
     )
     result.parameters.update(placed)
     for params in (result.parameters, result.correction.parameters):
@@ -574,11 +575,11 @@ def build_parser():
     p.add_argument("--crs", default=None, help="CRS of the output, e.g. EPSG:32616")
     p.add_argument(
         "--scheduler",
-        default=None,
         metavar="ADDRESS",
-        help="process the surveys on a dask.distributed cluster (tcp://HOST:PORT); "
-        "default: Dask's local scheduler on this machine's cores",
+        help="a dask.distributed cluster (tcp://HOST:PORT): one survey's anomaly groups, or a "
+        "campaign's surveys, are processed there; default: this machine's cores",
     )
+    p.add_argument("--workers", type=int, metavar="N", help="groups fitted at once (all cores)")
     _tilt_options(p)
     _lag_options(p, estimated=True)
     add_positions_option(p)

@@ -5,7 +5,7 @@ the dipoles panel); :class:`AnomalySettings` holds its tuned values. Conventions
 units, progress): ``docs/conventions.md``.
 """
 
-from ._backfit import backfit_channel
+from ._backfit import backfit_channel, model_near, window
 from ._channels import (
     EMI_WORDS,
     MAG_WORDS,
@@ -41,8 +41,10 @@ from ._gridding import (
     grid,
     grid_channel,
 )
+from ._group_map import GroupMap
 from ._grouping import group_labels, join_picks, link_picks, pick_anomalies
 from ._levels import level_groups, level_window, levelled_readings, remove_level, running_level
+from ._neighbours import FixTree
 from ._qc import QC_COLUMNS, QC_STATUSES, SurveyQC, survey_qc
 from ._qc_settings import QCSettings, read_qc_settings
 from ._qc_tracks import along_track_steps, long_passes, neighbour_distances, survey_passes
@@ -103,6 +105,10 @@ __all__ = [
     "dedupe",
     "keep_strong",
     "backfit_channel",
+    "model_near",
+    "window",
+    "FixTree",
+    "GroupMap",
     "refit_close",
     "AnomalyFits",
     "fit_anomalies",

@@ -6,62 +6,92 @@ Lengths in metres, data in the instrument's unit (``docs/conventions.md``).
 from __future__ import annotations
 
 import numpy as np
+from scipy.spatial import cKDTree
 
 from ..dipoles import fit_seeded
+from ._group_map import GroupMap
 from ._levels import level_window, remove_level
+from ._neighbours import FixTree
 from ._selection import distances_to, fit_position, keep_strong, nearest_point
 
 __all__ = ["backfit_channel", "fit_group", "model_near", "window"]
 
 
-def window(east, north, ok, centres, radius):
-    """Indices of the usable data (``ok``) within ``radius`` (m) of any of ``centres``."""
+def window(east, north, ok, centres, radius, tree=None):
+    """Indices of the usable data (``ok``) within ``radius`` (m) of any of ``centres``.
+
+    ``tree``: a :class:`FixTree` of these ``east``, ``north`` and ``ok``, to look the
+    points up in O(log n) instead of measuring the distance to every datum (same result).
+    """
+    if tree is not None:
+        return tree.window(centres, radius)
     near = np.zeros(east.shape, bool)
     for e0, n0 in centres:
         near |= np.hypot(east - e0, north - n0) <= radius
     return np.flatnonzero(near & ok)
 
 
-def fit_group(
-    kind, east, north, height, data, index, seeds, *, radius, seed, fit_kwargs, noise, sd, settings
-):
+def fit_group(task):
     """Fit one group's window jointly: a dipole seeded at each seed, then BIC prunes or adds.
 
-    ``data`` are the window's (the points ``index``); ``sd`` (per datum, all data)
-    weights the fit when ``settings.weighted(kind)``; up to ``settings.max_extra``
-    dipoles are added. Returns the physical, clearly-above-noise dipoles
-    (:func:`processing.anomalies.keep_strong`) within ``radius`` of a seed.
+    ``task`` is a dict (a pure, self-seeded task: it may run in any thread or on a
+    cluster): ``kind``, the window's ``east``, ``north`` (m), ``data`` and ``sd`` (per
+    datum, weights the fit when ``settings.weighted(kind)``), ``height`` (m), ``seeds``
+    (rows of easting, northing), ``radius`` (m), ``seed``, ``fit_kwargs``, ``noise`` and
+    ``settings``; up to ``settings.max_extra`` dipoles are added. Returns the physical,
+    clearly-above-noise dipoles (:func:`processing.anomalies.keep_strong`) within
+    ``radius`` of a seed.
     """
-    if index.size < settings.min_window_points:
+    settings, kind, height = task["settings"], task["kind"], task["height"]
+    e, n, seeds = task["east"], task["north"], task["seeds"]
+    if e.size < settings.min_window_points:
         return []
-    e, n = east[index], north[index]
     result = fit_seeded(
         kind,
         e,
         n,
-        np.full(index.size, float(height)),
-        data,
+        np.full(e.size, float(height)),
+        task["data"],
         seeds,
         max_extra=settings.max_extra,
-        seed=seed,
-        noise=sd[index] if settings.weighted(kind) else None,
-        **fit_kwargs,
+        seed=task["seed"],
+        noise=task["sd"] if settings.weighted(kind) else None,
+        **task["fit_kwargs"],
     )
     # one drifted off to the window's edge fits a neighbour's tail
-    inside = [fit for fit in result.dipoles if distances_to(seeds, fit).min() <= radius]
-    return keep_strong(inside, e, n, height, noise, settings)
+    inside = [fit for fit in result.dipoles if distances_to(seeds, fit).min() <= task["radius"]]
+    return keep_strong(inside, e, n, height, task["noise"], settings)
 
 
-def model_near(fits, east, north, height, index, reach):
-    """Sum of the fits' predictions at the points ``index`` (each within ``reach`` m of it)."""
+def model_near(fits, east, north, height, index, reach, tree=None):
+    """Sum of the fits' predictions at the points ``index`` (each within ``reach`` m of it).
+
+    ``tree``: a :class:`FixTree` holding the points ``index`` (sorted), to find each
+    fit's points in O(log n) instead of measuring the distance to all of ``index``.
+    """
     total = np.zeros(index.size)
     e, n = east[index], north[index]
     for fit in fits:
         fe, fn = fit_position(fit)
+        if tree is not None:
+            near = tree.near(index, (fe, fn), reach)
+            if near.size:
+                total[near] += fit.predict(e[near], n[near], float(height))
+            continue
         near = np.hypot(e - fe, n - fn) <= reach
         if near.any():
             total[near] += fit.predict(e[near], n[near], float(height))
     return total
+
+
+def _fits_near(owners, tree, centres, distance, skip):
+    """Indices (sorted) of the fits within ``distance`` (m) of any centre, not owned by ``skip``."""
+    if tree is None:
+        return []
+    found = set()
+    for c in centres:
+        found.update(tree.query_ball_point((float(c[0]), float(c[1])), distance))
+    return [k for k in sorted(found) if owners[k] != skip]
 
 
 def backfit_channel(
@@ -80,6 +110,9 @@ def backfit_channel(
     settings,
     line=None,
     start=((), 0.0),
+    groups=None,
+    tree=None,
+    tick=None,
 ):
     """Fit every pick group, backfitting the groups and the background level in turn.
 
@@ -87,10 +120,14 @@ def backfit_channel(
     overlap; its picks seed one joint fit (:func:`processing.dipoles.fit_seeded`:
     two targets under one pick get a dipole each, a pick the data do not need is
     pruned, both by BIC). Deep targets reach past their group's window, so each
-    sweep refits every group on its data minus the other groups' current model
-    (within ``settings.model_reach``), seeded at its current dipoles, then
-    re-estimates the background level from what all the fits leave (the level first
-    removed is lifted by dense anomalies).
+    sweep refits every group on its data minus the other groups' model (within
+    ``settings.model_reach``), seeded at its current dipoles, then re-estimates the
+    background level from what all the fits leave (the level first removed is
+    lifted by dense anomalies).
+
+    The groups of a sweep are fitted independently (Jacobi): each sees the other
+    groups' fits of the sweep before, and its seed is ``1000 * sweep + group``, so the
+    fits do not depend on where or in which order the groups run (``groups``).
 
     The level is re-estimated along each line when ``line`` labels are given (drift
     between and along lines, :func:`processing.anomalies.remove_level` over
@@ -98,7 +135,9 @@ def backfit_channel(
     readings hold too little background for its level, its residual does not.
 
     ``start`` is (fits, level) of an earlier call: its fits join the group of their
-    nearest pick and seed it.
+    nearest pick and seed it. ``groups`` is a :class:`GroupMap` (None: one after
+    another in this thread), ``tree`` the :class:`FixTree` of the usable data (None:
+    built here), and ``tick()`` is called once per group fitted.
 
     Returns
     -------
@@ -107,20 +146,37 @@ def backfit_channel(
     """
     reach = settings.model_reach
     ok = np.isfinite(east) & np.isfinite(north) & np.isfinite(clean)
+    tree = FixTree(east, north, ok) if tree is None else tree
+    groups = GroupMap(workers=1) if groups is None else groups
     labels = found.group_id.to_numpy(int)
     picks = np.column_stack([found.easting.to_numpy(float), found.northing.to_numpy(float)])
-    fits = {int(g): [] for g in np.unique(labels)}
+    ids = np.unique(labels)
+    fits = {int(g): [] for g in ids}
+    # each group's picks, in one pass rather than one per group
+    by_group = np.argsort(labels, kind="stable")
+    members = dict(
+        zip(ids.tolist(), np.split(by_group, np.cumsum(np.bincount(labels)[ids])[:-1]), strict=True)
+    )
     earlier, level = start
     level = np.zeros(east.shape) + level
     for fit in earlier:
         fits[int(labels[nearest_point(picks, fit)])].append(fit)
+    # a fit within reach of a window point is within radius + reach of one of its picks
+    distance = (radius + reach) * (1 + 1e-9)
     for sweep in range(sweeps):
+        flat = [(g, f) for g, group in fits.items() for f in group]
+        owners = np.array([g for g, _ in flat], int)
+        positions = np.array([fit_position(f) for _, f in flat], float).reshape(-1, 2)
+        near_fits = cKDTree(positions) if flat else None
+        tasks = []
         for g in fits:
-            seeds = picks[labels == g]
-            index = window(east, north, ok, seeds, radius)
-            others = [f for h, group in fits.items() if h != g for f in group]
+            seeds = picks[members[g]]
+            index = tree.window(seeds, radius)
+            others = [flat[k][1] for k in _fits_near(owners, near_fits, seeds, distance, g)]
             data = (
-                clean[index] - level[index] - model_near(others, east, north, height, index, reach)
+                clean[index]
+                - level[index]
+                - model_near(others, east, north, height, index, reach, tree)
             )
             if fits[g]:
                 # the dipoles found, and any pick none of them explains
@@ -129,28 +185,32 @@ def backfit_channel(
                     p for p in seeds if np.hypot(*(current - p).T).min() > settings.dedupe_distance
                 ]
                 seeds = np.vstack([current, *far]) if far else current
-            fits[g] = fit_group(
-                kind,
-                east,
-                north,
-                height,
-                data,
-                index,
-                seeds,
-                radius=radius,
-                seed=1000 * sweep + g,
-                fit_kwargs=fit_kwargs,
-                noise=noise,
-                sd=sd,
-                settings=settings,
+            tasks.append(
+                {
+                    "kind": kind,
+                    "east": east[index],
+                    "north": north[index],
+                    "height": height,
+                    "data": data,
+                    "sd": sd[index],
+                    "seeds": seeds,
+                    "radius": radius,
+                    "seed": 1000 * sweep + g,
+                    "fit_kwargs": fit_kwargs,
+                    "noise": noise,
+                    "settings": settings,
+                }
             )
+        for g, result in zip(list(fits), groups.map(fit_group, tasks, tick), strict=True):
             # a dipole nearer another group's pick is that group's target seen from
             # the edge of this window: the other group fits it
-            fits[g] = [f for f in fits[g] if labels[nearest_point(picks, f)] == g]
-        index = np.flatnonzero(ok)
+            fits[g] = [f for f in result if labels[nearest_point(picks, f)] == g]
+        index = tree.usable
         everything = [f for group in fits.values() for f in group]
         residual = (
-            clean[index] - level[index] - model_near(everything, east, north, height, index, reach)
+            clean[index]
+            - level[index]
+            - model_near(everything, east, north, height, index, reach, tree)
         )
         labels_of_line = None if line is None else np.asarray(line)[index]
         run = level_window(east[index], north[index], settings.level_length, labels_of_line)

@@ -10,12 +10,15 @@ from dataclasses import dataclass
 
 import numpy as np
 import pandas as pd
+from scipy.spatial import cKDTree
 
 from .._progress import as_progress
 from ..dipoles import cancelling, refine_joint
 from ._backfit import backfit_channel, model_near, window
 from ._gridding import grid as make_grid
+from ._group_map import GroupMap
 from ._grouping import group_labels, join_picks, pick_anomalies
+from ._neighbours import FixTree
 from ._selection import dedupe, distances_to, fit_position, is_physical, nearest_point
 from ._settings import settings_or_default
 from ._targets import pick
@@ -85,7 +88,9 @@ class AnomalyFits:
         return fits_table(self.rows)
 
 
-def refit_close(kind, east, north, height, clean, level, fits, *, radius, sd, fit_kwargs, settings):
+def refit_close(
+    kind, east, north, height, clean, level, fits, *, radius, sd, fit_kwargs, settings, tree=None
+):
     """Refit fits closer than ``settings.close_distance`` together, with the joint position search.
 
     A close pair fitted within its group often ends with the stronger target's
@@ -117,6 +122,8 @@ def refit_close(kind, east, north, height, clean, level, fits, *, radius, sd, fi
     fit_kwargs : dict
         Further arguments of :func:`processing.dipoles.refine_joint` (bounds, field).
     settings : AnomalySettings
+    tree : FixTree, optional
+        The usable data (finite positions and ``clean``) in a k-d tree; None: built here.
 
     Returns
     -------
@@ -125,22 +132,29 @@ def refit_close(kind, east, north, height, clean, level, fits, *, radius, sd, fi
     """
     if len(fits) < 2:
         return list(fits)
-    ok = np.isfinite(east) & np.isfinite(north) & np.isfinite(clean)
+    if tree is None:
+        tree = FixTree(east, north, np.isfinite(east) & np.isfinite(north) & np.isfinite(clean))
     points = np.array([fit_position(f) for f in fits])
     labels = group_labels(points[:, 0], points[:, 1], 0.5 * settings.close_distance)
+    reach = settings.model_reach
+    fit_tree = cKDTree(points)
     out = list(fits)
     for g in np.unique(labels):
         members = np.flatnonzero(labels == g)
         if not 2 <= members.size <= settings.close_max:
             continue
-        index = window(east, north, ok, points[members], radius)
+        index = window(east, north, None, points[members], radius, tree)
         if index.size < settings.min_window_points:
             continue
-        others = [f for j, f in enumerate(fits) if j not in members]
+        # the others within reach of the window: within radius + reach of a member
+        near = set()
+        for p in points[members]:
+            near.update(fit_tree.query_ball_point(p, (radius + reach) * (1 + 1e-9)))
+        others = [fits[j] for j in sorted(near) if j not in members]
         data = (
             clean[index]
             - level[index]
-            - model_near(others, east, north, height, index, settings.model_reach)
+            - model_near(others, east, north, height, index, reach, tree)
         )
         flat = (east[index], north[index], np.full(index.size, float(height)))
         before = [fits[j] for j in members]
@@ -176,6 +190,8 @@ def fit_anomalies(
     settings=None,
     picks=None,
     progress=None,
+    workers=None,
+    scheduler=None,
 ):
     """Pick one channel and fit its anomalies with dipoles: the fitting of ``cartgps process``.
 
@@ -213,7 +229,14 @@ def fit_anomalies(
         :func:`processing.anomalies.pick_anomalies` of this grid with these settings,
         when already made.
     progress : None, bool or callable
-        None silent, True a ``tqdm.auto`` bar, or ``progress(fraction, message)`` (conventions).
+        None silent, True a ``tqdm.auto`` bar counting the groups fitted, or
+        ``progress(fraction, message)`` (conventions), its message the groups fitted.
+    workers : int, optional
+        Groups fitted at once, in threads (None: every core; 1: one after another).
+    scheduler : None, str or distributed.Client
+        ``"tcp://HOST:PORT"``: the groups are fitted on that ``dask.distributed`` cluster.
+        Where and how many at once change nothing in the fits (each sweep is a parallel
+        map of self-seeded tasks, :func:`processing.anomalies.backfit_channel`).
 
     Returns
     -------
@@ -223,54 +246,74 @@ def fit_anomalies(
         ``settings.min_coherence`` and converged).
     """
     settings = settings_or_default(settings)
-    report = as_progress(progress, desc="fitting anomalies")
     east, north = easting, northing
     ok = np.isfinite(east) & np.isfinite(north) & np.isfinite(clean)
     if picks is None:
         picks = pick_anomalies(kind, channel, grid, noise, settings=settings)
     found = picks
     radius = settings.window_radius(kind)
-    report(0.0, f"fitting {len(found)} {channel} anomalies")
+    # the groups to fit: every group each sweep, then each residual round's once (an estimate
+    # until those rounds have picked: each is counted as large as the first)
+    n_groups = int(found.group_id.nunique()) if len(found) else 0
+    planned = [n_groups * (settings.sweeps + settings.residual_rounds), 0]
+    report = as_progress(
+        progress, desc=f"fitting {channel} groups", total=max(planned[0], 1), unit="group"
+    )
+
+    def tick():
+        planned[1] += 1
+        done, total = planned[1], max(planned)
+        report(0.99 * done / max(total, 1), f"{channel}: {done} of {total} groups fitted")
+
+    report(0.0, f"fitting {len(found)} {channel} anomalies in {n_groups} groups")
     fit_kwargs = {"bounds": {"depth": settings.depth_bounds}}
     if kind == "mag":
         fit_kwargs.update(field_inclination=field_inclination, field_declination=field_declination)
     sd = np.full(clean.shape, np.nan)
     sd[ok] = data_errors(grid, east[ok], north[ok], noise, settings.position_error(kind))
+    tree = FixTree(east, north, ok)  # the one k-d tree of this channel's usable data
     state = ((), 0.0)
-    for round_ in range(1 + settings.residual_rounds):
-        state = backfit_channel(
-            kind,
-            east,
-            north,
-            height,
-            clean,
-            found,
-            radius=radius,
-            noise=noise,
-            sd=sd,
-            fit_kwargs=fit_kwargs,
-            sweeps=settings.sweeps if round_ == 0 else 1,
-            settings=settings,
-            line=line,
-            start=state,
-        )
-        if round_ == settings.residual_rounds:
-            break
-        # anomalies the fits leave unexplained: unresolved neighbours, missed picks
-        index = np.flatnonzero(ok)
-        residual = clean[index] - state[1][index]
-        residual -= model_near(state[0], east, north, height, index, settings.model_reach)
-        # in units of each datum's error: position-error misfits are not targets
-        zg = make_grid(east[index], north[index], residual / sd[index], spacing=grid.spacing)
-        more = pick(
-            zg, kind=kind, noise=1.0, n_sigma=settings.n_sigma, **settings.pick_options(kind)
-        )
-        if more.empty:
-            break
-        more["anomaly_id"] += int(found.anomaly_id.max()) + 1 if len(found) else 0
-        more["group_id"] = join_picks(found, more, settings.group_distance * radius)
-        found = pd.concat([found, more[found.columns.intersection(more.columns)]])
-        found = found.reset_index(drop=True)
+    with GroupMap(workers, scheduler) as groups:
+        for round_ in range(1 + settings.residual_rounds):
+            state = backfit_channel(
+                kind,
+                east,
+                north,
+                height,
+                clean,
+                found,
+                radius=radius,
+                noise=noise,
+                sd=sd,
+                fit_kwargs=fit_kwargs,
+                sweeps=settings.sweeps if round_ == 0 else 1,
+                settings=settings,
+                line=line,
+                start=state,
+                groups=groups,
+                tree=tree,
+                tick=tick,
+            )
+            if round_ == settings.residual_rounds:
+                break
+            # anomalies the fits leave unexplained: unresolved neighbours, missed picks
+            index = tree.usable
+            residual = clean[index] - state[1][index]
+            residual -= model_near(state[0], east, north, height, index, settings.model_reach, tree)
+            # in units of each datum's error: position-error misfits are not targets
+            zg = make_grid(east[index], north[index], residual / sd[index], spacing=grid.spacing)
+            more = pick(
+                zg, kind=kind, noise=1.0, n_sigma=settings.n_sigma, **settings.pick_options(kind)
+            )
+            if more.empty:
+                break
+            more["anomaly_id"] += int(found.anomaly_id.max()) + 1 if len(found) else 0
+            more["group_id"] = join_picks(found, more, settings.group_distance * radius)
+            found = pd.concat([found, more[found.columns.intersection(more.columns)]])
+            found = found.reset_index(drop=True)
+            # the rounds left fit as many groups as this one
+            rounds_left = settings.residual_rounds - round_
+            planned[0] = planned[1] + rounds_left * int(found.group_id.nunique())
     points = found[["easting", "northing"]].to_numpy(float)
     physical = [f for f in state[0] if is_physical(f, settings.depth_bounds)]
     kept = dedupe(physical, height, settings.dedupe_distance)
@@ -287,6 +330,7 @@ def fit_anomalies(
             sd=sd,
             fit_kwargs=fit_kwargs,
             settings=settings,
+            tree=tree,
         )
         kept = [f for f in kept if is_physical(f, settings.depth_bounds)]
     nearest = [nearest_point(points, fit) for fit in kept]
@@ -302,4 +346,5 @@ def fit_anomalies(
             "reliable": bool(fit.coherence >= settings.min_coherence and fit.converged),
         }
         rows.append((meta, fit, int(np.sum(groups == group))))
+    report.close(f"{channel}: {planned[1]} groups fitted")
     return AnomalyFits(found, rows, np.asarray(state[1], float), radius, sd)

@@ -17,22 +17,25 @@ from ..errors import SurveyError
 from ._backfit import window
 from ._gridding import grid as make_grid
 from ._levels import level_window, levelled_readings, remove_level
+from ._neighbours import FixTree
 from ._selection import fit_position
 from ._weights import data_errors
 
 __all__ = ["refit_gates"]
 
 
-def _models_near(fits, east, north, height, index, reach, n_gates):
-    """Sum of the gate fits' predictions (index.size, n_gates) within ``reach`` (m)."""
+def _models_near(fits, east, north, height, index, reach, n_gates, tree):
+    """Sum of the gate fits' predictions (index.size, n_gates) within ``reach`` (m).
+
+    ``index`` holds sorted rows of ``tree`` (a :class:`FixTree`), which finds each fit's.
+    """
     total = np.zeros((index.size, n_gates))
     e, n = east[index], north[index]
     for fit in fits:
         if fit is None:
             continue
-        fe, fn = fit_position(fit)
-        near = np.hypot(e - fe, n - fn) <= reach
-        if near.any():
+        near = tree.near(index, fit_position(fit), reach)
+        if near.size:
             total[near] += fit.predict(e[near], n[near], float(height))
     return total
 
@@ -83,7 +86,10 @@ def refit_gates(survey, fitted, east, north, *, gates, times, height, spacing, s
             sd[index, k] = data_errors(g, east[index], north[index], noise[k], error)
         else:
             sd[index, k] = 1.0
+    tree = FixTree(east, north, ok)  # one k-d tree: no pass over every reading per target
     references = [fit for _, fit, _ in fitted.rows]
+    # the gate fits' positions (NaN while a target has none)
+    moved = np.full((len(references), 2), np.nan)
     # the first gate's background level on top of the levelled readings, as fitted
     level = np.zeros(clean.shape)
     level[:, 0] = fitted.level
@@ -97,12 +103,15 @@ def refit_gates(survey, fitted, east, north, *, gates, times, height, spacing, s
     for _ in range(settings.sweeps):
         for i, reference in enumerate(references):
             centre = fit_position(gate_fits[i] or reference)
-            near = window(east, north, ok, [anchors[i], centre], fitted.radius)
-            others = [f for j, f in enumerate(gate_fits) if j != i]
+            near = window(east, north, ok, [anchors[i], centre], fitted.radius, tree)
+            # the others that can reach the window: within radius + reach of a centre
+            gap = np.minimum(*(np.hypot(*(moved - c).T) for c in (anchors[i], centre)))
+            close = gap <= (fitted.radius + reach) * (1 + 1e-9)
+            others = [gate_fits[j] for j in np.flatnonzero(close) if j != i]
             data = (
                 clean[near]
                 - level[near]
-                - _models_near(others, east, north, height, near, reach, n_gates)
+                - _models_near(others, east, north, height, near, reach, n_gates, tree)
             )
             start = (gate_fits[i] or reference).parameters
             try:
@@ -120,9 +129,10 @@ def refit_gates(survey, fitted, east, north, *, gates, times, height, spacing, s
                 )
             except SurveyError:
                 gate_fits[i] = None  # too few data in every gate: the single-gate row stays
+            moved[i] = fit_position(gate_fits[i]) if gate_fits[i] is not None else np.nan
         # each gate's level per line, from what every fit leaves (as the backfit does)
         residual = clean[index] - level[index]
-        residual -= _models_near(gate_fits, east, north, height, index, reach, n_gates)
+        residual -= _models_near(gate_fits, east, north, height, index, reach, n_gates, tree)
         labels = None if line is None else np.asarray(line)[index]
         run = level_window(east[index], north[index], settings.level_length, labels)
         for k in range(n_gates):

@@ -58,10 +58,22 @@ def join_picks(found, more, distance):
     pe, pn = found.easting.to_numpy(float), found.northing.to_numpy(float)
     fresh = link_picks(more, distance) + (int(found.group_id.max()) + 1 if len(found) else 0)
     out = fresh.copy()
-    for k, (e0, n0) in enumerate(zip(more.easting, more.northing, strict=True)):
-        gap = np.hypot(pe - e0, pn - n0)
-        if gap.size and gap.min() < distance:
-            out[k] = int(found.group_id.iloc[int(np.argmin(gap))])
+    if not pe.size or not len(more):
+        return out
+    me, mn = more.easting.to_numpy(float), more.northing.to_numpy(float)
+    # the old picks within a hair more than distance of each new one, the nearest by the
+    # exact distance (the first of equals, as argmin over all of them would choose)
+    candidates = cKDTree(np.column_stack([pe, pn])).query_ball_point(
+        np.column_stack([me, mn]), distance * (1 + 1e-9)
+    )
+    old = found.group_id.to_numpy(int)
+    for k, near in enumerate(candidates):
+        if not near:
+            continue
+        near = np.sort(np.asarray(near, dtype=np.intp))
+        gap = np.hypot(pe[near] - me[k], pn[near] - mn[k])
+        if gap.min() < distance:
+            out[k] = int(old[near[int(np.argmin(gap))]])
     return out
 
 

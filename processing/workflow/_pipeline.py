@@ -17,7 +17,7 @@ import numpy as np
 import pandas as pd
 
 from .._progress import as_progress
-from .._validation import check_grid_area, check_process_options, emi_gates
+from .._validation import check_count, check_grid_area, check_process_options, emi_gates
 from ..anomalies import (
     AnomalySettings,
     fit_anomalies,
@@ -132,7 +132,7 @@ def _run_parameters(correction, sensors, tuned, latency, used):
     return {"method": correction.method, **sensors, **tuned, **latency, **_errors(used)}
 
 
-def _fit_channels(survey, correction, sensors, settings, report, span=(0.2, 1.0)):
+def _fit_channels(survey, correction, sensors, settings, report, span=(0.2, 1.0), where=None):
     """Level, grid, pick and fit each channel: grids by channel, pick tables, fit rows, ...
 
     ``sensors`` holds :func:`process_survey`'s channel, height and field arguments; each
@@ -141,7 +141,8 @@ def _fit_channels(survey, correction, sensors, settings, report, span=(0.2, 1.0)
     the settings' (``position_error_m``; :meth:`AnomalySettings.with_position_error`);
     the settings used are returned next, and last each channel's readings and fits
     (:func:`processing.workflow._fit_lag.fitted_channel`) for the lag refinement. The
-    progress reported runs over ``span`` of ``report``'s.
+    progress reported runs over ``span`` of ``report``'s; ``where`` holds the ``workers``
+    and ``scheduler`` of :func:`processing.anomalies.fit_anomalies` (None: every core).
     """
     lo, hi = span
     settings = settings.with_position_error(correction.parameters.get("position_error_m"))
@@ -171,6 +172,7 @@ def _fit_channels(survey, correction, sensors, settings, report, span=(0.2, 1.0)
             progress=lambda fraction, message, k=k: report(
                 lo + (hi - lo) * (k + 0.5 + 0.5 * fraction) / len(channels), message
             ),
+            **(where or {}),
         )
         picks.append(fitted.picks)
         gates = sensors.get("emi_gates") if kind == "emi" else None
@@ -197,15 +199,16 @@ def _fit_channels(survey, correction, sensors, settings, report, span=(0.2, 1.0)
 
 
 def _fit_and_refine(
-    survey, correction, latency, sensors, settings, report, method, mast, estimated
+    survey, correction, latency, sensors, settings, report, method, mast, estimated, where=None
 ):
     """The channels fitted, and an estimated lag refined on the fits (re-fitting if it moves).
 
     Returns the correction, its latency record and :func:`_fit_channels`' tuple; progress
-    runs over 0.2-0.6 for the first fits and 0.6-1 for the re-fits when the lag is estimated.
+    runs over 0.2-0.6 for the first fits and 0.6-1 for the re-fits when the lag is estimated;
+    ``where``: the groups' ``workers`` and ``scheduler`` (:func:`_fit_channels`).
     """
     first = (0.2, 0.6) if estimated else (0.2, 1.0)
-    fitted = _fit_channels(survey, correction, sensors, settings, report, first)
+    fitted = _fit_channels(survey, correction, sensors, settings, report, first, where)
     if not estimated:
         return correction, latency, fitted
     edges = np.linspace(0.6, 1.0, FIT_REFINEMENTS + 1)
@@ -216,11 +219,26 @@ def _fit_and_refine(
         correction,
         latency,
         fitted,
-        lambda c: _fit_channels(survey, c, sensors, settings, report, next(spans)),
+        lambda c: _fit_channels(survey, c, sensors, settings, report, next(spans), where),
         method=method,
         channels=(sensors["emi_channel"], sensors["mag_channel"]),
         mast=mast,
     )
+
+
+def _corrected(survey, method, sensors, mast, spacing, report):
+    """The correction and its latency record (:func:`correct_with_latency`), the grid checked."""
+    report(0.0, "correcting positions")
+    correction, latency = correct_with_latency(survey, method, _CHANNELS(sensors), **mast)
+    # the correction may straighten one noisy pass into a line: no grid then either
+    check_grid_area(correction.easting, correction.northing, spacing, path=survey.source)
+    return correction, latency
+
+
+def _where(workers, scheduler):
+    """Where the anomaly groups are fitted: ``workers`` checked (None: every core)."""
+    counted = None if workers is None else check_count("workers", workers, 1)
+    return {"workers": counted, "scheduler": scheduler}
 
 
 def _errors(settings):
@@ -277,6 +295,8 @@ def process_survey(
     footprint=None,
     boundary=None,
     min_gap_area=None,
+    workers=None,
+    scheduler=None,
 ):
     """Correct a survey, then level, grid, pick and fit each channel, and map its coverage.
 
@@ -298,8 +318,8 @@ def process_survey(
         The :class:`processing.anomalies.AnomalySettings` fields of those names.
     footprint, boundary, min_gap_area : float, path, float, optional
         Coverage: swath width (m; None: the instrument's), polygon file, smallest gap (m²).
-    progress : None, bool or callable
-        None silent, True a ``tqdm.auto`` bar, or ``progress(fraction, message)`` (conventions).
+    progress, workers, scheduler : None, bool or callable; int; str (``tcp://HOST:PORT``)
+        None, True (a bar) or ``progress(fraction, message)``; groups fitted at once; Dask cluster.
 
     Returns
     -------
@@ -315,12 +335,10 @@ def process_survey(
     mast = {k: v for k, v in locals().items() if k in _CORRECTION_OPTIONS}
     sensors = _gated(survey, sensors, spacing=spacing, method=method, mast=mast)
     swept = coverage_inputs(survey, footprint, boundary, min_gap_area)
+    where = _where(workers, scheduler)
     settings = AnomalySettings(**(tuned := {k: v for k, v in locals().items() if k in _TUNED}))
-    report(0.0, "correcting positions")
-    correction, latency = correct_with_latency(survey, method, _CHANNELS(sensors), **mast)
-    # the correction may straighten one noisy pass into a line: no grid then either
-    check_grid_area(correction.easting, correction.northing, spacing, path=survey.source)
-    steps = (sensors, settings, report, method, mast, lag is None and lag_distance is None)
+    correction, latency = _corrected(survey, method, sensors, mast, spacing, report)
+    steps = (sensors, settings, report, method, mast, lag is None and lag_distance is None, where)
     correction, latency, fitted = _fit_and_refine(survey, correction, latency, *steps)
     grids, picks, rows, used, evidence = fitted
     cover, qc = _coverage_and_qc(survey, correction, sensors, swept, qc_settings, report)

@@ -1,0 +1,107 @@
+"""Where the groups of a sweep are fitted: this process's threads, or a Dask cluster.
+
+Each group's fit is a pure, self-seeded function of its task (window data, seeds, seed),
+so :class:`GroupMap` may run the tasks anywhere and in any order: the results come back
+in task order and do not depend on the number of workers.
+"""
+
+from __future__ import annotations
+
+import os
+from concurrent.futures import ThreadPoolExecutor
+
+from .._validation import check_count
+from ..errors import SurveyError
+
+__all__ = ["GroupMap"]
+
+
+class GroupMap:
+    """Map a function over tasks in threads (``workers``) or on a cluster (``scheduler``).
+
+    A context manager: the thread pool or the cluster's client lives as long as the block.
+
+    Parameters
+    ----------
+    workers : int, optional
+        Threads fitting groups at once (None: every core, ``os.cpu_count()``; 1: in this
+        thread, one after another).
+    scheduler : None, str or distributed.Client
+        ``"tcp://HOST:PORT"`` (or a client): the groups go to that ``dask.distributed``
+        cluster instead, and ``workers`` is the cluster's business.
+
+    Examples
+    --------
+    >>> with GroupMap(workers=2) as groups:
+    ...     groups.map(abs, [-1, 2, -3])
+    [1, 2, 3]
+    """
+
+    def __init__(self, workers=None, scheduler=None):
+        self.workers = (
+            os.cpu_count() or 1
+            if workers is None
+            else check_count("workers", workers, 1, fix="pass a number of cores, 1 or more")
+        )
+        self.scheduler = scheduler
+        self._pool = None
+        self._client = None
+        self._own = False
+
+    def __enter__(self):
+        if self.scheduler is not None:
+            self._client, self._own = _client(self.scheduler)
+        elif self.workers > 1:
+            self._pool = ThreadPoolExecutor(max_workers=self.workers)
+        return self
+
+    def __exit__(self, *exc):
+        if self._pool is not None:
+            self._pool.shutdown()
+            self._pool = None
+        if self._client is not None and self._own:
+            self._client.close()
+        self._client = None
+
+    def map(self, func, tasks, tick=None):
+        """``[func(task) for task in tasks]``, run where this map runs; ``tick()`` per task done."""
+        tick = tick or (lambda: None)
+        if self._client is not None and len(tasks) > 0:
+            from distributed import as_completed
+
+            futures = self._client.map(func, tasks, pure=False)
+            for _ in as_completed(futures):
+                tick()
+            return self._client.gather(futures)
+        if self._pool is None or len(tasks) <= 1:
+            out = []
+            for task in tasks:
+                out.append(func(task))
+                tick()
+            return out
+        futures = [self._pool.submit(func, task) for task in tasks]
+        out = []
+        for future in futures:  # in task order; a failed task raises here
+            out.append(future.result())
+            tick()
+        return out
+
+
+def _client(scheduler):
+    """A ``distributed.Client`` of ``scheduler`` and whether this map opened it."""
+    try:
+        from distributed import Client
+    except ImportError:  # pragma: no cover - the extra is installed by make test
+        raise SurveyError(
+            f"scheduler={scheduler!r} needs dask.distributed",
+            fix="pip install 'cartgps[distributed]'",
+        ) from None
+    if isinstance(scheduler, Client):
+        return scheduler, False
+    try:
+        return Client(scheduler, timeout="20s"), True
+    except OSError as exc:
+        raise SurveyError(
+            f"cannot reach the Dask scheduler at {scheduler} ({exc})",
+            fix="start it (dask scheduler; dask worker ADDRESS) or check the address",
+        ) from None
