@@ -251,3 +251,13 @@ def test_fits_are_the_same_on_a_dask_cluster(channel, one_worker, cluster):
     serial, _ = one_worker
     remote, _ = _fits(channel, scheduler=cluster)
     np.testing.assert_allclose(remote, serial, rtol=1e-9, atol=1e-9)
+
+
+def test_process_survey_refuses_bad_workers_before_any_work():
+    from processing.simulation import BuriedTarget, realistic_survey
+    from processing.workflow import process_survey
+
+    target = BuriedTarget(1.5, 0.25, 0.5, 5.0, 20.0, 0.0, 90.0, 0.3)
+    survey = realistic_survey(n_passes=2, pass_length=3.0, seed=1, targets=[target]).to_survey()
+    with pytest.raises(ValueRangeError, match="workers"):
+        process_survey(survey, emi_channel="EM61", workers=0)
