@@ -5,7 +5,7 @@ the dipoles panel); :class:`AnomalySettings` holds its tuned values. Conventions
 units, progress): ``docs/conventions.md``.
 """
 
-from ._backfit import backfit_channel, model_near, window
+from ._backfit import backfit_channel, model_near, sweep_layers, window
 from ._channels import (
     EMI_WORDS,
     MAG_WORDS,
@@ -106,6 +106,7 @@ __all__ = [
     "keep_strong",
     "backfit_channel",
     "model_near",
+    "sweep_layers",
     "window",
     "FixTree",
     "GroupMap",

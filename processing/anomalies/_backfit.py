@@ -14,7 +14,7 @@ from ._levels import level_window, remove_level
 from ._neighbours import FixTree
 from ._selection import distances_to, fit_position, keep_strong, nearest_point
 
-__all__ = ["backfit_channel", "fit_group", "model_near", "window"]
+__all__ = ["backfit_channel", "fit_group", "model_near", "sweep_layers", "window"]
 
 
 def window(east, north, ok, centres, radius, tree=None):
@@ -84,6 +84,15 @@ def model_near(fits, east, north, height, index, reach, tree=None):
     return total
 
 
+def _seeds(current, picks, settings):
+    """A group's seeds: its current dipoles, and any pick none of them explains."""
+    if not current:
+        return picks
+    at = np.array([fit_position(f) for f in current])
+    far = [p for p in picks if np.hypot(*(at - p).T).min() > settings.dedupe_distance]
+    return np.vstack([at, *far]) if far else at
+
+
 def _fits_near(owners, tree, centres, distance, skip):
     """Indices (sorted) of the fits within ``distance`` (m) of any centre, not owned by ``skip``."""
     if tree is None:
@@ -92,6 +101,59 @@ def _fits_near(owners, tree, centres, distance, skip):
     for c in centres:
         found.update(tree.query_ball_point((float(c[0]), float(c[1])), distance))
     return [k for k in sorted(found) if owners[k] != skip]
+
+
+def sweep_layers(ids, seeds, picks, distance):
+    """Layers of groups that can be fitted at once, in an order that changes no fit.
+
+    Group ``g``'s data depend on group ``h``'s fits only if a seed of ``h`` (its fits lie
+    within the window radius of one) is within ``distance`` (2 radii + the model reach) of
+    a pick of ``g``, or the other way round. Each group's layer is one more than the
+    highest of its lower-numbered neighbours', so fitting the layers in turn, each layer's
+    groups in parallel, lets every group see exactly what fitting them one after another
+    in group order would (Gauss-Seidel): its lower neighbours refitted, its higher ones
+    not yet.
+
+    Parameters
+    ----------
+    ids : sequence of int
+        The group ids, in increasing order.
+    seeds, picks : dict of int to ndarray
+        Each group's seeds and picks (rows of easting, northing; m).
+    distance : float
+        The reach (m) beyond which groups cannot touch each other's data.
+
+    Returns
+    -------
+    list of list of int
+        The layers, each a list of group ids in increasing order.
+
+    Examples
+    --------
+    >>> at = {0: np.array([[0.0, 0.0]]), 1: np.array([[1.0, 0.0]]), 2: np.array([[9.0, 0.0]])}
+    >>> sweep_layers([0, 1, 2], at, at, 2.0)
+    [[0, 2], [1]]
+    """
+    ids = list(ids)
+    if not ids:
+        return []
+    owner_s = np.concatenate([np.full(len(seeds[g]), g) for g in ids])
+    owner_p = np.concatenate([np.full(len(picks[g]), g) for g in ids])
+    s_tree = cKDTree(np.vstack([seeds[g] for g in ids]).reshape(-1, 2))
+    p_tree = cKDTree(np.vstack([picks[g] for g in ids]).reshape(-1, 2))
+    lower = {g: set() for g in ids}
+    for k, near in enumerate(s_tree.query_ball_tree(p_tree, distance)):
+        for j in near:
+            a, b = int(owner_s[k]), int(owner_p[j])
+            if a != b:
+                lower[max(a, b)].add(min(a, b))
+    layer = {}
+    for g in ids:
+        layer[g] = 1 + max((layer[h] for h in lower[g]), default=-1)
+    out = [[] for _ in range(1 + max(layer.values()))]
+    for g in ids:
+        out[layer[g]].append(g)
+    return out
 
 
 def backfit_channel(
@@ -125,9 +187,11 @@ def backfit_channel(
     background level from what all the fits leave (the level first removed is
     lifted by dense anomalies).
 
-    The groups of a sweep are fitted independently (Jacobi): each sees the other
-    groups' fits of the sweep before, and its seed is ``1000 * sweep + group``, so the
-    fits do not depend on where or in which order the groups run (``groups``).
+    A sweep fits the groups as if one after another in group order (each sees the
+    groups before it refitted, those after it not yet: Gauss-Seidel), but the groups that
+    cannot touch each other's data are fitted at once (:func:`sweep_layers`), each seeded
+    by ``1000 * sweep + group``: the fits do not depend on where or in which order the
+    groups run (``groups``), and are those of fitting them one after another.
 
     The level is re-estimated along each line when ``line`` labels are given (drift
     between and along lines, :func:`processing.anomalies.remove_level` over
@@ -164,47 +228,44 @@ def backfit_channel(
     # a fit within reach of a window point is within radius + reach of one of its picks
     distance = (radius + reach) * (1 + 1e-9)
     for sweep in range(sweeps):
-        flat = [(g, f) for g, group in fits.items() for f in group]
-        owners = np.array([g for g, _ in flat], int)
-        positions = np.array([fit_position(f) for _, f in flat], float).reshape(-1, 2)
-        near_fits = cKDTree(positions) if flat else None
-        tasks = []
-        for g in fits:
-            seeds = picks[members[g]]
-            index = tree.window(seeds, radius)
-            others = [flat[k][1] for k in _fits_near(owners, near_fits, seeds, distance, g)]
-            data = (
-                clean[index]
-                - level[index]
-                - model_near(others, east, north, height, index, reach, tree)
-            )
-            if fits[g]:
-                # the dipoles found, and any pick none of them explains
-                current = np.array([fit_position(f) for f in fits[g]])
-                far = [
-                    p for p in seeds if np.hypot(*(current - p).T).min() > settings.dedupe_distance
-                ]
-                seeds = np.vstack([current, *far]) if far else current
-            tasks.append(
-                {
-                    "kind": kind,
-                    "east": east[index],
-                    "north": north[index],
-                    "height": height,
-                    "data": data,
-                    "sd": sd[index],
-                    "seeds": seeds,
-                    "radius": radius,
-                    "seed": 1000 * sweep + g,
-                    "fit_kwargs": fit_kwargs,
-                    "noise": noise,
-                    "settings": settings,
-                }
-            )
-        for g, result in zip(list(fits), groups.map(fit_group, tasks, tick), strict=True):
-            # a dipole nearer another group's pick is that group's target seen from
-            # the edge of this window: the other group fits it
-            fits[g] = [f for f in result if labels[nearest_point(picks, f)] == g]
+        seeds = {g: _seeds(fits[g], picks[members[g]], settings) for g in fits}
+        own = {g: picks[members[g]] for g in fits}
+        layers = sweep_layers(list(fits), seeds, own, (2 * radius + reach) * (1 + 1e-9))
+        for layer in layers:
+            flat = [(g, f) for g, group in fits.items() for f in group]
+            owners = np.array([g for g, _ in flat], int)
+            positions = np.array([fit_position(f) for _, f in flat], float).reshape(-1, 2)
+            near_fits = cKDTree(positions) if flat else None
+            tasks = []
+            for g in layer:
+                index = tree.window(picks[members[g]], radius)
+                near = _fits_near(owners, near_fits, picks[members[g]], distance, g)
+                others = [flat[k][1] for k in near]
+                data = (
+                    clean[index]
+                    - level[index]
+                    - model_near(others, east, north, height, index, reach, tree)
+                )
+                tasks.append(
+                    {
+                        "kind": kind,
+                        "east": east[index],
+                        "north": north[index],
+                        "height": height,
+                        "data": data,
+                        "sd": sd[index],
+                        "seeds": seeds[g],
+                        "radius": radius,
+                        "seed": 1000 * sweep + g,
+                        "fit_kwargs": fit_kwargs,
+                        "noise": noise,
+                        "settings": settings,
+                    }
+                )
+            for g, result in zip(layer, groups.map(fit_group, tasks, tick), strict=True):
+                # a dipole nearer another group's pick is that group's target seen from
+                # the edge of this window: the other group fits it
+                fits[g] = [f for f in result if labels[nearest_point(picks, f)] == g]
         index = tree.usable
         everything = [f for group in fits.values() for f in group]
         residual = (

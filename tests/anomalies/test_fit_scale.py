@@ -19,6 +19,7 @@ from processing.anomalies import (
     grid,
     join_picks,
     model_near,
+    sweep_layers,
     window,
 )
 from processing.dipoles import EMI_PARAMETERS, DipoleFit, emi_response
@@ -172,10 +173,10 @@ def test_fits_are_the_same_with_one_and_with_two_workers(channel, one_worker):
     two, _ = _fits(channel, workers=2)
     assert serial.shape == two.shape and serial.shape[0] >= 6
     np.testing.assert_allclose(two, serial, rtol=1e-9, atol=1e-9)
-    # and the fits found the targets
+    # and the fits found the targets (within the acceptance's 0.25 m)
     found = fitted.fits[["target_easting", "target_northing"]].to_numpy() - ORIGIN
     for a, b, _, _ in TARGETS:
-        assert np.min(np.hypot(*(found - (a, b)).T)) < 0.1
+        assert np.min(np.hypot(*(found - (a, b)).T)) < 0.25
 
 
 def test_progress_counts_the_groups_fitted(channel):
@@ -261,3 +262,22 @@ def test_process_survey_refuses_bad_workers_before_any_work():
     survey = realistic_survey(n_passes=2, pass_length=3.0, seed=1, targets=[target]).to_survey()
     with pytest.raises(ValueRangeError, match="workers"):
         process_survey(survey, emi_channel="EM61", workers=0)
+
+
+def test_sweep_layers_order_every_pair_that_can_touch_as_their_group_ids():
+    rng = np.random.default_rng(11)
+    ids = list(range(300))
+    picks = {g: rng.uniform(0, 80, (rng.integers(1, 4), 2)) for g in ids}
+    seeds = {g: picks[g] + rng.normal(0, 0.3, picks[g].shape) for g in ids}
+    layers = sweep_layers(ids, seeds, picks, 6.0)
+    layer_of = {g: k for k, layer in enumerate(layers) for g in layer}
+    assert sorted(layer_of) == ids and all(layer == sorted(layer) for layer in layers)
+    touching = 0
+    for g in ids:
+        for h in ids[:g]:
+            gaps = [np.hypot(*(a[:, None, :] - b[None, :, :]).T).min()
+                    for a, b in ((seeds[g], picks[h]), (seeds[h], picks[g]))]  # fmt: skip
+            if min(gaps) <= 6.0:  # h before g, in an earlier layer
+                touching += 1
+                assert layer_of[h] < layer_of[g]
+    assert touching > 100 and len(layers) < len(ids) / 4  # most groups share a layer

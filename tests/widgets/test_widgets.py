@@ -194,8 +194,12 @@ def test_dipoles_find_and_fit_one(wb):
     anomalies = d.find()
     assert (anomalies.kind == "emi").all() and len(anomalies) >= 3
     d.selection = 0
+    seen = []
+    d.observe(lambda change: seen.append(change["new"]), names="status")
     fits = d.run()
     assert fits is wb.shared.fits and len(fits) >= 1
+    # the panel's progress counts the groups fitted, as the command's bar does
+    assert any(" groups fitted" in message for message in seen), seen
     row = anomalies.iloc[0]
     best = fits.iloc[
         np.argmin(np.hypot(fits.target_easting - row.easting, fits.target_northing - row.northing))
