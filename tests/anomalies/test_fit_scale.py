@@ -281,3 +281,21 @@ def test_sweep_layers_order_every_pair_that_can_touch_as_their_group_ids():
                 touching += 1
                 assert layer_of[h] < layer_of[g]
     assert touching > 100 and len(layers) < len(ids) / 4  # most groups share a layer
+
+
+def test_cli_refuses_zero_workers_with_one_message(tmp_path):
+    from processing.simulation import BuriedTarget, realistic_survey
+
+    target = BuriedTarget(1.5, 0.25, 0.5, 5.0, 20.0, 0.0, 90.0, 0.3)
+    path = tmp_path / "s.csv"
+    realistic_survey(n_passes=2, pass_length=3.0, seed=1, targets=[target]).data.to_csv(path)
+    command = [sys.executable, "-m", "processing.cli", "process", str(path), "--emi-channel"]
+    run = subprocess.run(
+        [*command, "EM61", "--workers", "0", "--out", str(tmp_path / "o.gpkg")],
+        capture_output=True,
+        text=True,
+        env={**os.environ, "TQDM_DISABLE": "1"},
+    )
+    assert run.returncode == 2, run.stderr
+    assert "workers" in run.stderr and "Traceback" not in run.stderr
+    assert not (tmp_path / "o.gpkg").exists()
