@@ -3,7 +3,11 @@
 1. ``process_survey`` (EMI and magnetics, mast height and lag given) of one simulated survey
    with many targets (``--targets``, a few hundred anomalies over both channels), with 1
    thread, a thread per core (``os.cpu_count()``) and a Dask ``LocalCluster`` of one-thread
-   processes; best of ``--repeat``. The fits are compared too (they must agree to 1e-9).
+   processes (not with ``--no-dask``); best of ``--repeat``. The fits are compared too
+   (:func:`compare_fits`: they must agree to 1e-9; a fits table holds NaN where a column does
+   not apply to a row's kind, so the comparison counts NaN equal to NaN, as
+   ``numpy.testing.assert_allclose`` does: a bare ``np.allclose`` calls any such table
+   unequal, even to itself).
 2. The look-ups of the fitting loop at 100k and 1M fixes, one group per 15 m² of survey (as
    the held-out survey of 1,700 targets in 1M fixes): every group's window and the model of
    the fits near it, and the residual picks joining their groups, brute force (the distance
@@ -66,32 +70,50 @@ def survey_with_targets(n_targets, seed=5):
     return sim
 
 
-def time_workers(n_targets, repeat):
+def compare_fits(a, b):
+    """(bitwise equal, equal to 1e-9, largest difference) of two fits tables' numbers.
+
+    NaN counts equal to NaN (a column that does not apply to a row's kind), ±inf to itself.
+    """
+    a = a.select_dtypes("number").to_numpy(float)
+    b = b.select_dtypes("number").to_numpy(float)
+    if a.shape != b.shape:
+        return False, False, np.inf
+    same = np.isclose(a, b, rtol=1e-9, atol=1e-9, equal_nan=True)
+    both = np.isfinite(a) & np.isfinite(b)
+    gap = float(np.max(np.abs(a - b)[both], initial=0.0)) if same.all() else np.inf
+    return bool(np.array_equal(a, b, equal_nan=True)), bool(same.all()), gap
+
+
+def time_workers(n_targets, repeat, dask=True):
     """Best-of-``repeat`` seconds of process_survey with 1 and all workers, and the fits."""
     survey = survey_with_targets(n_targets).to_survey()
     options = dict(
         emi_channel="EM61", emi_height=0.4, mag_channel="MAG", mag_height=0.3,
         field_inclination=FIELD[0], field_declination=FIELD[1], antenna_height=1.2, lag=0.0,
     )  # fmt: skip
+    from contextlib import ExitStack
+
     from distributed import Client, LocalCluster
 
     cores = os.cpu_count() or 1
     out = {}
-    with LocalCluster(n_workers=cores, threads_per_worker=1, processes=True) as cluster:
-        with Client(cluster) as client:
-            ways = {
-                "1 thread": {"workers": 1},
-                f"{cores} threads": {"workers": cores},
-                f"Dask LocalCluster, {cores} processes": {"scheduler": client},
-            }
-            for label, where in ways.items():
-                best, result = np.inf, None
-                for _ in range(repeat):
-                    t0 = time.perf_counter()
-                    result = process_survey(survey, **where, **options)
-                    best = min(best, time.perf_counter() - t0)
-                out[label] = (best, result)
-                print(f"{label}: {best:.1f} s", flush=True)
+    with ExitStack() as stack:
+        ways = {"1 thread": {"workers": 1}, f"{cores} threads": {"workers": cores}}
+        if dask:
+            cluster = stack.enter_context(
+                LocalCluster(n_workers=cores, threads_per_worker=1, processes=True)
+            )
+            client = stack.enter_context(Client(cluster))
+            ways[f"Dask LocalCluster, {cores} processes"] = {"scheduler": client}
+        for label, where in ways.items():
+            best, result = np.inf, None
+            for _ in range(repeat):
+                t0 = time.perf_counter()
+                result = process_survey(survey, **where, **options)
+                best = min(best, time.perf_counter() - t0)
+            out[label] = (best, result)
+            print(f"{label}: {best:.1f} s", flush=True)
     return len(survey), out
 
 
@@ -153,6 +175,7 @@ def main():
     parser.add_argument("--repeat", type=int, default=2)
     parser.add_argument("--sample", type=int, default=200)
     parser.add_argument("--no-workers", action="store_true", help="only the look-ups")
+    parser.add_argument("--no-dask", action="store_true", help="threads only, no LocalCluster")
     args = parser.parse_args()
     print(subprocess.run(["uptime"], capture_output=True, text=True).stdout.strip(), flush=True)
     print(
@@ -165,17 +188,16 @@ def main():
               f"{js:.2f} s | {jf:.3f} s |", flush=True)  # fmt: skip
     if args.no_workers:
         return
-    n_fixes, runs = time_workers(args.targets, args.repeat)
+    n_fixes, runs = time_workers(args.targets, args.repeat, dask=not args.no_dask)
     (label, (t1, r1)), *others = runs.items()
-    reference = r1.fits.select_dtypes("number").to_numpy(float)
     print(subprocess.run(["uptime"], capture_output=True, text=True).stdout.strip())
     print(f"{n_fixes:,} fixes, {len(r1.anomalies)} anomalies, {len(r1.fits)} fits")
-    print("| groups fitted by | process_survey | speed-up | same fits (1e-9) |")
+    print("| groups fitted by | process_survey | speed-up | fits equal to 1 thread's |")
     print("| --- | --- | --- | --- |")
     print(f"| {label} | {t1:.1f} s | 1.00x | - |")
     for label, (t, r) in others:
-        b = r.fits.select_dtypes("number").to_numpy(float)
-        same = reference.shape == b.shape and np.allclose(reference, b, rtol=1e-9, atol=1e-9)
+        bitwise, close, gap = compare_fits(r1.fits, r.fits)
+        same = "bit for bit" if bitwise else f"to {gap:.1e}" if close else "no"
         print(f"| {label} | {t:.1f} s | {t1 / t:.2f}x | {same} |")
 
 

@@ -3,6 +3,13 @@
 Each group's fit is a pure, self-seeded function of its task (window data, seeds, seed),
 so :class:`GroupMap` may run the tasks anywhere and in any order: the results come back
 in task order and do not depend on the number of workers.
+
+BLAS runs on one thread while a local map is open, with one worker or many: OpenBLAS splits
+long products (measured here from 20,000 terms) between its threads, so their rounding
+depends on its thread count, and one thread is what a ``dask.distributed`` worker gets
+(its nanny sets ``OPENBLAS_NUM_THREADS=1``). The fits then take the same path in this thread, in
+worker threads and on a cluster, and the cores go to the groups rather than to BLAS's
+threads synchronising over small matrices.
 """
 
 from __future__ import annotations
@@ -47,15 +54,24 @@ class GroupMap:
         self._pool = None
         self._client = None
         self._own = False
+        self._blas = None
 
     def __enter__(self):
         if self.scheduler is not None:
             self._client, self._own = _client(self.scheduler)
-        elif self.workers > 1:
+            return self
+        from threadpoolctl import threadpool_limits
+
+        # entered and left in this thread only: threadpoolctl's limits are process-wide
+        self._blas = threadpool_limits(limits=1, user_api="blas")
+        if self.workers > 1:
             self._pool = ThreadPoolExecutor(max_workers=self.workers)
         return self
 
     def __exit__(self, *exc):
+        if self._blas is not None:
+            self._blas.restore_original_limits()
+            self._blas = None
         if self._pool is not None:
             self._pool.shutdown()
             self._pool = None

@@ -254,6 +254,73 @@ def test_fits_are_the_same_on_a_dask_cluster(channel, one_worker, cluster):
     np.testing.assert_allclose(remote, serial, rtol=1e-9, atol=1e-9)
 
 
+def _blas_threads():
+    from threadpoolctl import threadpool_info
+
+    return [pool["num_threads"] for pool in threadpool_info() if pool["user_api"] == "blas"]
+
+
+def test_groups_are_fitted_with_one_blas_thread_and_the_limit_is_lifted_after():
+    # OpenBLAS rounds long products by its thread count: one thread, with 1 or N workers
+    from threadpoolctl import threadpool_limits
+
+    from processing.anomalies import GroupMap
+
+    if not _blas_threads():
+        pytest.skip("no BLAS that threadpoolctl controls")
+    with threadpool_limits(limits=2, user_api="blas"):
+        for workers in (1, 2):
+            with GroupMap(workers=workers) as groups:
+                seen = groups.map(lambda _: _blas_threads(), [0, 1, 2])
+            assert all(set(threads) == {1} for threads in seen), (workers, seen)
+            assert set(_blas_threads()) == {2}  # the caller's limit again
+
+
+def _survey_of_both_channels():
+    """A cart survey over 8 random targets, with an EMI and a magnetic channel."""
+    from processing.simulation import BuriedTarget, realistic_survey
+
+    rng = np.random.default_rng(23)
+    targets = []
+    while len(targets) < 8:
+        a, c = rng.uniform(1.0, 7.0), rng.uniform(0.3, 3.2)
+        if all(np.hypot(a - t.along, c - t.across) >= 1.5 for t in targets):
+            m1 = rng.uniform(3, 10)
+            targets.append(
+                BuriedTarget(
+                    a, c, rng.uniform(0.3, 0.9), m1, min(m1 * rng.uniform(2, 10), 100.0),
+                    rng.uniform(-90, 90), rng.uniform(0, 360), rng.uniform(0.1, 1.0),
+                )
+            )  # fmt: skip
+    sim = realistic_survey(
+        sigma2=1e-4, seed=23, targets=targets, n_passes=8, pass_length=8.0, azimuth=33.0,
+        origin=(600000.0, 4500000.0), field=(65.0, 2.0), antenna_height=1.2,
+    )  # fmt: skip
+    return sim.to_survey()
+
+
+@pytest.mark.slow
+def test_process_survey_fits_both_channels_alike_with_one_and_with_two_workers():
+    from processing.workflow import process_survey
+
+    survey = _survey_of_both_channels()
+    options = dict(
+        emi_channel="EM61", emi_height=0.4, mag_channel="MAG", mag_height=0.3,
+        field_inclination=65.0, field_declination=2.0, antenna_height=1.2, lag=0.0,
+    )  # fmt: skip
+    one = process_survey(survey, workers=1, **options).fits
+    two = process_survey(survey, workers=2, **options).fits
+    assert set(one.kind) == {"emi", "mag"} and len(one) >= 8
+    a, b = (f.select_dtypes("number").to_numpy(float) for f in (one, two))
+    # NaN where a column does not apply to a row's kind: a bare np.allclose calls the table
+    # unequal even to itself, which is how the benchmark once reported a difference
+    assert np.isnan(a).any() and not np.allclose(a, a)
+    assert np.array_equal(a, b, equal_nan=True)  # bit for bit
+    assert one.drop(columns=one.select_dtypes("number").columns).equals(
+        two.drop(columns=two.select_dtypes("number").columns)
+    )
+
+
 def test_process_survey_refuses_bad_workers_before_any_work():
     from processing.simulation import BuriedTarget, realistic_survey
     from processing.workflow import process_survey
