@@ -81,7 +81,7 @@ def compare_fits(a, b):
         return False, False, np.inf
     same = np.isclose(a, b, rtol=1e-9, atol=1e-9, equal_nan=True)
     both = np.isfinite(a) & np.isfinite(b)
-    gap = float(np.max(np.abs(a - b)[both], initial=0.0)) if same.all() else np.inf
+    gap = float(np.max(np.abs(a[both] - b[both]), initial=0.0)) if same.all() else np.inf
     return bool(np.array_equal(a, b, equal_nan=True)), bool(same.all()), gap
 
 
