@@ -224,8 +224,9 @@ def candidates(
 ):
     """Dipole starts from a coarse position grid search around ``centre``, then refinement.
 
-    The grid is coarse (``step``, every other depth of :data:`SEARCH_DEPTHS`): it
-    only has to land each basin, and Levenberg-Marquardt over the position (the
+    The grid is coarse horizontally (``step``) at every depth of :data:`SEARCH_DEPTHS`
+    (every other depth sent a shallow item of a towed array's survey to the shallowest
+    bound): it only has to land each basin, and Levenberg-Marquardt over the position (the
     linear part solved at each step, analytic Jacobian: :class:`PositionsProblem`)
     refines the ``keep`` best distinct cells. A 1/r⁶ misfit is too steep for a
     coarse grid to rank cells within a basin, so the best cells are taken at least
@@ -245,7 +246,7 @@ def candidates(
         divided by it, as in :func:`processing.dipoles.fit_emi`.
     radius, step : float
         Half-width and step (m) of the horizontal search grid; with ``radius=0``
-        only depths are searched, at every one of :data:`SEARCH_DEPTHS`.
+        only depths are searched.
     depth_bounds : (float, float)
         Depth range (m) searched.
     keep : int
@@ -274,8 +275,6 @@ def candidates(
     weights = noise_weights(noise, np.size(data))
     offsets = np.arange(-radius, radius + 0.5 * step, step)
     depths = _trial_depths(depth_bounds)
-    if radius > 0:
-        depths = depths[::2]
     ge, gn, gd = np.meshgrid(centre[0] + offsets, centre[1] + offsets, depths, indexing="ij")
     trial = np.column_stack([ge.ravel(), gn.ravel(), gd.ravel()])
     _, rss = linear_fit(
