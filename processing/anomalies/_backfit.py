@@ -219,9 +219,8 @@ def backfit_channel(
     fits = {int(g): [] for g in ids}
     # each group's picks, in one pass rather than one per group
     by_group = np.argsort(labels, kind="stable")
-    members = dict(
-        zip(ids.tolist(), np.split(by_group, np.cumsum(np.bincount(labels)[ids])[:-1]), strict=True)
-    )
+    bounds = np.cumsum(np.bincount(labels)[ids])[:-1] if ids.size else []
+    members = dict(zip(ids.tolist(), np.split(by_group, bounds)[: ids.size], strict=True))
     earlier, level = start
     level = np.zeros(east.shape) + level
     for fit in earlier:
