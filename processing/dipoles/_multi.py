@@ -145,7 +145,7 @@ def fit_multi(
                 for informed in [True] + [False] * n_starts
             ]
         starts[:1] = screen(problem, starts[0], count - 1, lower, upper)
-        result, n_run = multistart(problem, starts, lower, upper, required=len(starts) - n_starts)
+        result, n_run = multistart(problem, starts, lower, upper)
         dipoles, ss_res = summarise(problem, result, n_run, noise is not None, field_angles)
         previous = problem.expand(result.x)
         k = size * count
@@ -329,7 +329,7 @@ def fit_seeded(
                 if kind == "emi":
                     jitter[k * size + 5 : k * size + 7] = rng.uniform(0.0, math.pi, 2)
             starts.append(jitter)
-        result, n_run = multistart(problem, starts, lower, upper, required=1)
+        result, n_run = multistart(problem, starts, lower, upper)
         dipoles, ss_res = summarise(problem, result, n_run, noise is not None, field_angles)
         if weights is not None:
             ss_res = 2.0 * float(result.cost)  # weighted: per-datum noise (e.g. position error)

@@ -10,10 +10,9 @@ Conventions (axes, angles, units): ``docs/conventions.md``.
 from __future__ import annotations
 
 import math
-from types import SimpleNamespace
 
 import numpy as np
-from scipy.optimize import least_squares, leastsq, nnls
+from scipy.optimize import least_squares, nnls
 
 from ._forward import PARAMETER_NAMES
 from ._kernels import emi_jacobian_jit, mag_jacobian_jit
@@ -182,57 +181,14 @@ class DipoleProblem:
         return 0.5 * float(r @ r)
 
 
-def levenberg_marquardt(fun, x0, jac, *, x_scale, ftol, xtol, gtol, max_nfev):
-    """MINPACK's Levenberg-Marquardt (``lmder``) with an analytic Jacobian.
-
-    The same iterations as :func:`scipy.optimize.least_squares` with ``method="lm"``
-    (``x_scale="jac"`` is MINPACK's own column scaling, an array ``x_scale`` its
-    ``diag = 1 / x_scale``), through :func:`scipy.optimize.leastsq`, which skips
-    ``least_squares``' per-evaluation wrapping: that cost as much as the dipole
-    problems' evaluations. Returns an object with ``x``, ``fun``, ``cost`` and ``nfev``.
-    """
-    diag = None if isinstance(x_scale, str) else 1.0 / np.asarray(x_scale, float)
-    x, _, info, _, _ = leastsq(
-        fun,
-        np.array(x0, dtype=np.float64),
-        Dfun=jac,
-        full_output=True,
-        ftol=ftol,
-        xtol=xtol,
-        gtol=gtol,
-        maxfev=max_nfev,
-        diag=diag,
-    )
-    residual = np.asarray(info["fvec"], dtype=np.float64)
-    return SimpleNamespace(
-        x=x, fun=residual, cost=0.5 * float(residual @ residual), nfev=int(info["nfev"])
-    )
-
-
 def least_squares_from(origin, fun, x0, jac, bounds=None, **options):
     """:func:`scipy.optimize.least_squares` over the offsets ``x - origin``.
 
     Its step tolerance is relative to the size of x (MINPACK's ``delta <= xtol ·
     |D x|``): on target positions at UTM coordinates (4e6 m) ``xtol=1e-6`` stops
     Levenberg-Marquardt after its first step, metres from the minimum. Offsets from
-    a local origin make every tolerance mean what it means near (0, 0). Unbounded
-    ``method="lm"`` runs :func:`levenberg_marquardt` (the same MINPACK iterations).
+    a local origin make every tolerance mean what it means near (0, 0).
     """
-    if bounds is None and options.get("method") == "lm":
-        options.pop("method")
-        result = levenberg_marquardt(
-            lambda d: fun(d + origin),
-            np.asarray(x0) - origin,
-            lambda d: jac(d + origin),
-            x_scale=options.pop("x_scale", "jac"),
-            ftol=options.pop("ftol", 1e-8),
-            xtol=options.pop("xtol", 1e-8),
-            gtol=options.pop("gtol", 1e-8),
-            max_nfev=options.pop("max_nfev", None) or 100 * (np.size(x0) + 1),
-            **options,
-        )
-        result.x = result.x + origin
-        return result
     if bounds is not None:
         options["bounds"] = (bounds[0] - origin, bounds[1] - origin)
     result = least_squares(
@@ -243,26 +199,10 @@ def least_squares_from(origin, fun, x0, jac, bounds=None, **options):
     return result
 
 
-#: Early exit of :func:`multistart`: once this many starts have reached the lowest cost
-#: found (within :data:`AGREE_TOLERANCE`), the remaining optional (random) starts are
-#: not run.
-AGREE_STARTS = 3
-
-
-#: Relative cost difference (of the first stage, which stops at ``ftol=1e-6``) within
-#: which two starts count as agreeing on the minimum.
-AGREE_TOLERANCE = 1e-4
-
-
-def multistart(problem, starts, lower, upper, *, required=None):
-    """Fit from the starts by variable projection; polish the best on the full problem.
+def multistart(problem, starts, lower, upper):
+    """Fit from every start by variable projection; polish the best on the full problem.
 
     Returns the polished least-squares result and the number of starts run.
-
-    The first ``required`` starts (all when None) always run; the others (random
-    ones) run in order until :data:`AGREE_STARTS` starts agree on the lowest cost
-    (to :data:`AGREE_TOLERANCE`): more random starts then rarely find a lower
-    minimum (``benchmarks/bench_fit_accuracy.py`` measures how rarely).
 
     Stage 1 runs Levenberg-Marquardt (MINPACK, a few times cheaper per iteration
     than the bounded solvers on problems this small) on the projected problem
@@ -273,7 +213,6 @@ def multistart(problem, starts, lower, upper, *, required=None):
     Jacobian for the covariance.
     """
     best, best_cost, count = None, np.inf, 0
-    costs = []
 
     def run(start):
         nonlocal best, best_cost, count
@@ -291,19 +230,10 @@ def multistart(problem, starts, lower, upper, *, required=None):
             gtol=1e-6,
             max_nfev=50,
         )
-        if np.isfinite(result.cost):
-            costs.append(float(result.cost))
-            if result.cost < best_cost:
-                best, best_cost = result.x, result.cost
+        if np.isfinite(result.cost) and result.cost < best_cost:
+            best, best_cost = result.x, result.cost
 
-    def agreed():
-        limit = best_cost * (1.0 + AGREE_TOLERANCE) + 1e-300
-        return sum(c <= limit for c in costs) >= AGREE_STARTS
-
-    required = len(starts) if required is None else required
-    for index, start in enumerate(starts):
-        if index >= required and agreed():
-            break
+    for start in starts:
         run(start)
     if best is None:
         best = problem.to_projected(np.clip(starts[0], lower, upper))

@@ -18,18 +18,16 @@ import math
 
 import numpy as np
 from numba import jit, prange
+from scipy.optimize import least_squares
 
-from ._kernels import emi_jacobian_jit, mag_jacobian_jit
 from ._linear import (
     axisymmetric,
     cholesky_solve,
     linear_design,
     linear_fit,
     noise_weights,
-    tensor_design,
     tensor_matrix,
 )
-from ._problem import least_squares_from
 
 __all__ = ["SEARCH_DEPTHS", "candidates", "joint_positions"]
 
@@ -37,11 +35,6 @@ __all__ = ["SEARCH_DEPTHS", "candidates", "joint_positions"]
 #: Trial depths (m) of the grid search: steps of about 30 % (the local refinement
 #: that follows settles the depth).
 SEARCH_DEPTHS = tuple(float(d) for d in np.geomspace(0.05, 3.0, 16))
-
-
-#: Least horizontal distance (m) between two cells of :func:`candidates`' grid that
-#: are both refined: nearer ones share a basin.
-DISTINCT = 0.3
 
 
 #: Distinct best cells of :func:`joint_positions`' pair grid that are refined.
@@ -55,156 +48,47 @@ def _trial_depths(depth_bounds):
     return depths if depths.size else np.array([0.5 * (low + high)])
 
 
-def design_derivatives(kind, easting, northing, upward, target, direction):
-    """Design (n, p) of one trial position and its derivatives (3, n, p) by the position.
+def _positions_problem(kind, easting, northing, upward, data, weights, direction, depth_bounds):
+    """The positions-only least-squares problem of any number of dipoles (variable projection).
 
-    The derivatives by (easting, northing, depth) of the target come from the forward
-    models' analytic Jacobians (:func:`processing.dipoles._kernels.emi_jacobian_jit`,
-    :func:`~processing.dipoles._kernels.mag_jacobian_jit`): a magnetic design column is
-    the anomaly of a unit moment along one axis; an EMI tensor column ``h_a h_b`` is a
-    rank-one tensor ``(h·v)²`` (the kernel with ``m1 = 0``, ``m2 = 1``, axis ``v``) for
-    the diagonal entries, and by polarisation ``(h·(e_a + e_b))² - h_a² - h_b²`` for
-    the off-diagonal ones (:data:`processing.dipoles.TENSOR_ENTRIES` order).
+    Returns ``(targets_of, linear, residual)``: ``u`` holds (easting, northing, log
+    depth) per dipole, depths clipped to ``depth_bounds``; ``linear(targets)`` gives
+    the design and the jointly solved linear parts; ``residual(u)`` the weighted misfit.
     """
-    n = easting.size
-    target = np.asarray(target, float)
-    value = np.zeros(n)
-    if kind == "mag":
-        derivative = np.empty((3, n, 3))
-        jac = np.empty((n, 6))
-        for j in range(3):
-            params = np.zeros(6)
-            params[:3] = target
-            params[3 + j] = 1.0
-            mag_jacobian_jit(easting, northing, upward, params, direction, value, jac, 0)
-            derivative[:, :, j] = jac[:, :3].T
-        design = np.ascontiguousarray(jac[:, 3:])
-        return design, derivative
-    design = tensor_design(easting, northing, upward, target[None])[0]
-    squares = np.empty((3, n, 6))
-    jac = np.empty((n, 7))
-    for j, (theta, phi, m2) in enumerate(_RANK_ONE_AXES):
-        params = np.array([target[0], target[1], target[2], 0.0, m2, theta, phi])
-        emi_jacobian_jit(easting, northing, upward, params, value, jac, 0)
-        squares[:, :, j] = jac[:, :3].T
-    derivative = squares.copy()
-    for j, (a, b) in ((3, (0, 1)), (4, (0, 2)), (5, (1, 2))):
-        derivative[:, :, j] -= squares[:, :, a] + squares[:, :, b]
-    return design, derivative
+    w = np.ones(data.size) if weights is None else np.asarray(weights, float)
+    wd = w * data
+    log_low, log_high = math.log(depth_bounds[0]), math.log(depth_bounds[1])
 
-
-#: Kernel axes (θ from the upward vertical, φ counter-clockwise from east, radians) and
-#: m2 of the rank-one tensors ``(h·v)²`` behind :func:`design_derivatives`' EMI columns:
-#: east, north, up, then ``(h·(e_a + e_b))²`` for east-north, east-up, north-up.
-_RANK_ONE_AXES = (
-    (0.5 * math.pi, 0.0, 1.0),
-    (0.5 * math.pi, 0.5 * math.pi, 1.0),
-    (0.0, 0.0, 1.0),
-    (0.5 * math.pi, 0.25 * math.pi, 2.0),
-    (0.25 * math.pi, 0.0, 2.0),
-    (0.25 * math.pi, 0.5 * math.pi, 2.0),
-)
-
-
-class PositionsProblem:
-    """The positions-only least squares of any number of dipoles (variable projection).
-
-    ``u`` holds (easting, northing, log depth) per dipole, depths clipped to
-    ``depth_bounds``; at every ``u`` the linear parts of all dipoles are solved
-    jointly (an SVD of the weighted design, the cut-off of :func:`numpy.linalg.lstsq`).
-    :meth:`jacobian` is the exact Jacobian of the projected residual (Golub & Pereyra):
-    ``P⊥ Ȧ c − (A⁺)ᵀ Ȧᵀ r`` per position coordinate, from :func:`design_derivatives`.
-    """
-
-    def __init__(self, kind, easting, northing, upward, data, weights, direction, depth_bounds):
-        self.kind, self.direction = kind, direction
-        self.sensors = (easting, northing, upward)
-        self.data = data
-        self.w = np.ones(data.size) if weights is None else np.asarray(weights, float)
-        self.wd = self.w * data
-        self.log_bounds = (math.log(depth_bounds[0]), math.log(depth_bounds[1]))
-        self._key, self._jac = None, None
-
-    def targets_of(self, u):
+    def targets_of(u):
         u = np.reshape(u, (-1, 3))
-        low, high = self.log_bounds
-        depths = [math.exp(min(max(z, low), high)) for z in u[:, 2]]
+        depths = [math.exp(min(max(z, log_low), log_high)) for z in u[:, 2]]
         return np.column_stack([u[:, 0], u[:, 1], depths])
 
-    def linear(self, targets):
-        """(design (n, k p), the jointly solved linear parts (k p,)) at ``targets`` (k, 3)."""
+    def linear(targets):
         design = np.hstack(
-            [linear_design(self.kind, *self.sensors, t[None], self.direction)[0] for t in targets]
+            [linear_design(kind, easting, northing, upward, t[None], direction)[0] for t in targets]
         )
-        return design, np.linalg.lstsq(design * self.w[:, None], self.wd, rcond=None)[0]
+        return design, np.linalg.lstsq(design * w[:, None], wd, rcond=None)[0]
 
-    def _solve(self, u):
-        """The residual at ``u``, and the SVD of the weighted design behind it (cached)."""
-        key = np.asarray(u, float).tobytes()
-        if key == self._key:
-            return
-        targets = self.targets_of(u)
-        weighted = (
-            np.hstack(
-                [
-                    linear_design(self.kind, *self.sensors, t[None], self.direction)[0]
-                    for t in targets
-                ]
-            )
-            * self.w[:, None]
-        )
-        left, sv, right = np.linalg.svd(weighted, full_matrices=False)
-        cut = sv[0] * np.finfo(float).eps * max(weighted.shape) if sv.size else 0.0
-        rank = int(np.sum(sv > cut)) if sv.size and sv[0] > 0 else 0
-        left, sv, right = left[:, :rank], sv[:rank], right[:rank]
-        coef = right.T @ ((left.T @ self.wd) / sv)
-        self._state = (targets, left, sv, right, coef)
-        self._residual = weighted @ coef - self.wd
-        self._key, self._jac = key, None
+    def residual(u):
+        design, coef = linear(targets_of(u))
+        return (design @ coef - data) * w
 
-    def residual(self, u):
-        self._solve(u)
-        return self._residual
-
-    def jacobian(self, u):
-        self._solve(u)
-        if self._jac is not None:
-            return self._jac
-        targets, left, sv, right, coef = self._state
-        u = np.reshape(u, (-1, 3))
-        w = self.w[:, None]
-        jac = np.empty((self.data.size, u.size))
-        p = coef.size // len(targets)
-        for i, target in enumerate(targets):
-            derivative = design_derivatives(self.kind, *self.sensors, target, self.direction)[1]
-            block = slice(i * p, (i + 1) * p)
-            for k in range(3):
-                moved = derivative[k] * w  # Ȧ of this coordinate (only dipole i's columns)
-                along = moved @ coef[block]
-                along -= left @ (left.T @ along)
-                back = right[:, block] @ (moved.T @ self._residual)
-                column = along - left @ (back / sv)
-                if k == 2:  # log depth; the depth is clipped to its bounds
-                    inside = self.log_bounds[0] <= u[i, 2] <= self.log_bounds[1]
-                    column *= target[2] if inside else 0.0
-                jac[:, 3 * i + k] = column
-        self._jac = jac
-        return jac
+    return targets_of, linear, residual
 
 
-def _lm_from_centre(problem, u0, easting, northing, **options):
+def _lm_from_centre(residual, u0, easting, northing, **options):
     """Levenberg-Marquardt over (easting, northing, log depth) per dipole, as offsets.
 
     MINPACK's step tolerance is relative to the size of u (``delta <= xtol · |D u|``):
     on UTM positions (4e6 m) it stops the search centimetres from the minimum. The
     offsets from whole metres near the data's centre make it mean what it does near 0.
-    The Jacobian is the analytic one of :class:`PositionsProblem`.
     """
     centre = [float(np.round(0.5 * (np.min(c) + np.max(c)))) for c in (easting, northing)]
     origin = np.tile([centre[0], centre[1], 0.0], np.size(u0) // 3)
-    return least_squares_from(
-        origin, problem.residual, u0, problem.jacobian, method="lm", **options
-    )
+    result = least_squares(lambda d: residual(d + origin), u0 - origin, method="lm", **options)
+    result.x = result.x + origin
+    return result
 
 
 def candidates(
@@ -218,19 +102,11 @@ def candidates(
     direction=None,
     noise=None,
     radius=0.5,
-    step=0.25,
+    step=0.125,
     depth_bounds=(0.01, 10.0),
     keep=2,
 ):
-    """Dipole starts from a coarse position grid search around ``centre``, then refinement.
-
-    The grid is coarse horizontally (``step``) at every depth of :data:`SEARCH_DEPTHS`
-    (every other depth sent a shallow item of a towed array's survey to the shallowest
-    bound): it only has to land each basin, and Levenberg-Marquardt over the position (the
-    linear part solved at each step, analytic Jacobian: :class:`PositionsProblem`)
-    refines the ``keep`` best distinct cells. A 1/r⁶ misfit is too steep for a
-    coarse grid to rank cells within a basin, so the best cells are taken at least
-    :data:`DISTINCT` apart.
+    """Dipole starts from a position grid search around ``centre``, then a local refinement.
 
     Parameters
     ----------
@@ -245,8 +121,7 @@ def candidates(
         Standard deviation of each datum (mV or nT), or one for all; residuals are
         divided by it, as in :func:`processing.dipoles.fit_emi`.
     radius, step : float
-        Half-width and step (m) of the horizontal search grid; with ``radius=0``
-        only depths are searched.
+        Half-width and step (m) of the horizontal search grid.
     depth_bounds : (float, float)
         Depth range (m) searched.
     keep : int
@@ -283,28 +158,19 @@ def candidates(
     order = np.argsort(rss)
     chosen = []
     for i in order:
-        if all(np.hypot(*(trial[i, :2] - trial[j, :2])) > DISTINCT for j in chosen):
+        if all(np.hypot(*(trial[i, :2] - trial[j, :2])) > 2.5 * step for j in chosen):
             chosen.append(i)
         if len(chosen) == keep:
             break
-    problem = PositionsProblem(
+    targets_of, linear, residual = _positions_problem(
         kind, easting, northing, upward, data, weights, direction, depth_bounds
     )
     out = []
     for i in chosen:
         u0 = np.array([trial[i, 0], trial[i, 1], math.log(trial[i, 2])])
-        u = _lm_from_centre(
-            problem,
-            u0,
-            easting,
-            northing,
-            x_scale=[0.1, 0.1, 0.2],
-            max_nfev=20,
-            ftol=1e-4,
-            xtol=1e-4,
-        ).x
-        target = problem.targets_of(u)[0]
-        coef = problem.linear(target[None])[1]
+        u = _lm_from_centre(residual, u0, easting, northing, x_scale=[0.1, 0.1, 0.2], max_nfev=20).x
+        target = targets_of(u)[0]
+        coef = linear(target[None])[1]
         if kind == "mag":
             out.append(np.concatenate([target, coef]))
             continue
@@ -466,20 +332,20 @@ def joint_positions(
         columns = columns - basis @ (basis.T @ columns)
         return columns.reshape(data.size, m, p).transpose(1, 0, 2)
 
-    problem = PositionsProblem(
+    targets_of, linear, residual = _positions_problem(
         kind, easting, northing, upward, data, weights, direction, depth_bounds
     )
 
     def refine(positions):
         """Levenberg-Marquardt over every position (linear parts solved): (positions, rss)."""
         u0 = np.column_stack([positions[:, :2], np.log(positions[:, 2])]).ravel()
-        r0 = problem.residual(u0).copy()
+        r0 = residual(u0)
         result = _lm_from_centre(
-            problem, u0, easting, northing, x_scale=np.tile([0.1, 0.1, 0.2], k), max_nfev=20 * k
+            residual, u0, easting, northing, x_scale=np.tile([0.1, 0.1, 0.2], k), max_nfev=20 * k
         )
         if not float(result.fun @ result.fun) < float(r0 @ r0):  # it wandered: keep the start
             return positions.copy(), float(r0 @ r0)
-        return problem.targets_of(result.x), float(result.fun @ result.fun)
+        return targets_of(result.x), float(result.fun @ result.fun)
 
     best, best_rss = refine(current)
     current = best.copy()
@@ -546,5 +412,5 @@ def joint_positions(
     found, rss = refine(current)
     if rss > best_rss:
         found, rss = best, best_rss
-    coef = problem.linear(found)[1].reshape(k, p)
+    coef = linear(found)[1].reshape(k, p)
     return found, coef, rss

@@ -318,10 +318,12 @@ def _fit(
     for s in starts:
         for index, value in fixed.items():
             s[index] = value
+    # one screened informed start: the grid-search starts below cover its basins
+    starts[:1] = screen(problem, starts[0], 0, lower, upper, keep=1)
     index = _peak(kind, flat, data)
     centre = (fixed[0], fixed[1]) if fixed else (flat[0][index], flat[1][index])
     starts[:0] = search_starts(kind, flat, data, weights, centre, lower, upper, direction, fixed)
-    result, count = multistart(problem, starts, lower, upper, required=len(starts) - n_starts)
+    result, count = multistart(problem, starts, lower, upper)
     fits, _ = summarise(problem, result, count, noise is not None, field_angles)
     return fits[0]
 

@@ -145,6 +145,10 @@ def _kept(before, record, applied, total, estimate, refits):
     # the applied lag (or none) is the fits' of the last round
     record = {**record, **fits}
     if applied:
+        # the interval is the last fits' (about ``total``); the lag kept is within the
+        # tolerance of it, so the stated interval must hold the lag applied as well
+        low, high = record["latency_interval_s"]
+        record["latency_interval_s"] = [min(low, applied), max(high, applied)]
         record.update(latency_s=applied, latency_source="estimated", latency_reason=None)
         record.pop("latency_estimate_s", None)
     else:

@@ -437,8 +437,8 @@ def test_the_dig_list_does_not_depend_on_where_the_site_is():
         rows.append([listed.easting_m[0] - origin[0], listed.northing_m[0] - origin[1],
                      listed.depth_m[0], listed.radius_95_m[0]])  # fmt: skip
         fit = channels[0].fits[0]
-        err = target_covariance(channels[0], fit, MODEL, np.full((channels[0].data.size, 2), np.nan),
-                                weighted=True)  # fmt: skip
+        lag = np.full((channels[0].data.size, 2), np.nan)
+        err = target_covariance(channels[0], fit, MODEL, lag, weighted=True)
         errors.append(err.noise_covariance)
     np.testing.assert_allclose(rows[0], rows[1], atol=1e-4)
     assert np.hypot(rows[0][0] - 0.05, rows[0][1] - 0.02) < 0.1 and abs(rows[0][2] - 0.5) < 0.1

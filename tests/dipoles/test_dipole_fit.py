@@ -156,10 +156,7 @@ def test_multistart_is_reproducible_by_seed():
     again = fit_emi(east, north, EMI_HEIGHT, data, seed=7)
     assert first.parameters == again.parameters
     np.testing.assert_array_equal(first.covariance, again.covariance)
-    # 4 grid-search starts, the informed one and 2 turned-axis restarts always run; the
-    # 10 random ones until three starts agree on the lowest cost (the early exit)
-    assert first.n_starts == again.n_starts
-    assert 7 <= first.n_starts <= 17
+    assert first.n_starts == again.n_starts >= 11  # informed + 10 random
 
 
 def test_fit_report_figure_8():
