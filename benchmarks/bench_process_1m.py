@@ -30,9 +30,9 @@ from pathlib import Path
 import numpy as np
 import pyogrio
 from bench_scale import BARE, timed
-from bench_targets import FIELD
+from bench_targets import FIELD, random_item
 
-from processing.simulation import BuriedTarget, realistic_survey
+from processing.simulation import realistic_survey
 
 #: Side (m) of the cells that hold one item each: 1.5 m apart at least, one per 14.5 m².
 CELL = 3.5
@@ -48,21 +48,7 @@ def items(rng, pass_length, across_max, density=1 / 14.5):
         i, j = divmod(int(cell), n_across)
         a = i * CELL + rng.uniform(1.0, CELL - 1.0)
         c = j * CELL + rng.uniform(1.0, CELL - 1.0)
-        m1 = rng.uniform(3.0, 10.0)
-        m2 = float(np.clip(m1 * rng.uniform(2.0, 10.0), 10.0, 100.0))
-        axis_inclination = float(np.degrees(np.arccos(rng.uniform(-1, 1)))) - 90.0
-        out.append(
-            BuriedTarget(
-                float(a),
-                float(c),
-                float(rng.uniform(0.3, 1.0)),
-                float(m1),
-                m2,
-                axis_inclination,
-                360.0 - float(rng.uniform(0, 360)),
-                float(rng.uniform(0.05, 1.0)),
-            )
-        )
+        out.append(random_item(rng, a, c))
     return out
 
 

@@ -44,25 +44,29 @@ def held_out_targets(rng, *, n_targets=10, n_pairs=3, n_passes=12, pass_length=1
         a, c = rng.uniform(1.0, pass_length - 1.0), rng.uniform(0.25, across_max - 0.25)
         if free(a, c, 1.5):
             pos.append((a, c))
-    targets = []
-    for a, c in pos:
-        m1 = rng.uniform(3.0, 10.0)
-        m2 = float(np.clip(m1 * rng.uniform(2.0, 10.0), 10.0, 100.0))
-        # below the horizontal, uniform over the sphere (θ from the vertical, minus 90°)
-        axis_inclination = float(np.degrees(np.arccos(rng.uniform(-1, 1)))) - 90.0
-        targets.append(
-            BuriedTarget(
-                float(a),
-                float(c),
-                float(rng.uniform(0.3, 1.0)),
-                float(m1),
-                m2,
-                axis_inclination,
-                360.0 - float(rng.uniform(0, 360)),  # clockwise from the pass direction
-                float(rng.uniform(0.05, 1.0)),
-            )
-        )
-    return targets
+    return [random_item(rng, a, c) for a, c in pos]
+
+
+def random_item(rng, along, across):
+    """A UXO-like item at (``along``, ``across``): the report's Table 1 polarisabilities.
+
+    Depth 0.3-1.0 m; m1 3-10, m2 = m1 x (2..10) clipped to 10-100 mV·m⁶; any axis;
+    moment 0.05-1 A·m².
+    """
+    m1 = rng.uniform(3.0, 10.0)
+    m2 = float(np.clip(m1 * rng.uniform(2.0, 10.0), 10.0, 100.0))
+    # below the horizontal, uniform over the sphere (θ from the vertical, minus 90°)
+    axis_inclination = float(np.degrees(np.arccos(rng.uniform(-1, 1)))) - 90.0
+    return BuriedTarget(
+        float(along),
+        float(across),
+        float(rng.uniform(0.3, 1.0)),
+        float(m1),
+        m2,
+        axis_inclination,
+        360.0 - float(rng.uniform(0, 360)),  # clockwise from the pass direction
+        float(rng.uniform(0.05, 1.0)),
+    )
 
 
 def held_out_survey(seed, sigma2, *, n_passes=12, pass_length=12.0, n_targets=10):

@@ -17,8 +17,8 @@ from __future__ import annotations
 import os
 from concurrent.futures import ThreadPoolExecutor
 
+from .._cluster import connect
 from .._validation import check_count
-from ..errors import SurveyError
 
 __all__ = ["GroupMap"]
 
@@ -58,7 +58,7 @@ class GroupMap:
 
     def __enter__(self):
         if self.scheduler is not None:
-            self._client, self._own = _client(self.scheduler)
+            self._client, self._own = connect(self.scheduler)
             return self
         from threadpoolctl import threadpool_limits
 
@@ -101,23 +101,3 @@ class GroupMap:
             out.append(future.result())
             tick()
         return out
-
-
-def _client(scheduler):
-    """A ``distributed.Client`` of ``scheduler`` and whether this map opened it."""
-    try:
-        from distributed import Client
-    except ImportError:  # pragma: no cover - the extra is installed by make test
-        raise SurveyError(
-            f"scheduler={scheduler!r} needs dask.distributed",
-            fix="pip install 'cartgps[distributed]'",
-        ) from None
-    if isinstance(scheduler, Client):
-        return scheduler, False
-    try:
-        return Client(scheduler, timeout="20s"), True
-    except OSError as exc:
-        raise SurveyError(
-            f"cannot reach the Dask scheduler at {scheduler} ({exc})",
-            fix="start it (dask scheduler; dask worker ADDRESS) or check the address",
-        ) from None

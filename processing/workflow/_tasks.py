@@ -7,8 +7,8 @@ nothing in the results. Nothing home-made stands in for a scheduler.
 
 from __future__ import annotations
 
+from .._cluster import connect
 from .._progress import as_progress
-from ..errors import SurveyError
 
 __all__ = ["LOCAL_SCHEDULERS", "map_tasks"]
 
@@ -83,21 +83,9 @@ def _map_local(func, tasks, scheduler, tick):
 
 
 def _map_distributed(func, tasks, scheduler, tick):
-    try:
-        from distributed import Client, as_completed
-    except ImportError:  # pragma: no cover - the extra is installed by make test
-        raise SurveyError(
-            f"scheduler={scheduler!r} needs dask.distributed",
-            fix="pip install 'cartgps[distributed]'",
-        ) from None
-    own = not isinstance(scheduler, Client)
-    try:
-        client = Client(scheduler, timeout="20s") if own else scheduler
-    except OSError as exc:
-        raise SurveyError(
-            f"cannot reach the Dask scheduler at {scheduler} ({exc})",
-            fix="start it (dask scheduler; dask worker ADDRESS) or check the address",
-        ) from None
+    client, own = connect(scheduler)  # a clear message when the extra is missing
+    from distributed import as_completed
+
     try:
         futures = client.map(func, tasks, pure=False)
         for _ in as_completed(futures):
