@@ -4,6 +4,7 @@ Tests import these (``from _helpers import REAL``); no test imports another test
 """
 
 import json
+import socket
 import subprocess
 import sys
 from functools import reduce
@@ -165,3 +166,10 @@ def em61_array_excerpt(path, rows_per_sensor=400):
     morning = table[table.Line.str.startswith("Livs0125a")]
     morning.groupby("Line", sort=False).head(rows_per_sensor).to_csv(path, index=False)
     return path
+
+
+def free_port():
+    """A TCP port on 127.0.0.1 that nothing listens on (now)."""
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]

@@ -2,10 +2,8 @@
 depend on how many workers fit the groups, nor on whether a Dask cluster does."""
 
 import os
-import socket
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
@@ -200,51 +198,6 @@ def test_workers_must_be_a_whole_number_of_one_or_more(channel):
     for bad in (0, 1.5, "two"):
         with pytest.raises(ValueRangeError, match="workers"):
             fit_anomalies("emi", "EM", e, n, data, 0.05, g, height=HEIGHT, workers=bad)
-
-
-def _free_port():
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
-@pytest.fixture(scope="module")
-def cluster(tmp_path_factory):
-    """`dask scheduler` and two one-thread `dask worker` processes, on 127.0.0.1 only."""
-    logs = tmp_path_factory.mktemp("dask")
-    port = _free_port()
-    address = f"tcp://127.0.0.1:{port}"
-    env = {**os.environ, "TQDM_DISABLE": "1"}
-    common = ["--host", "127.0.0.1", "--no-dashboard"]
-    commands = [[BIN / "dask", "scheduler", "--port", str(port), *common]]
-    commands += [[BIN / "dask", "worker", address, "--nthreads", "1", *common] for _ in range(2)]
-    files = [open(logs / f"{k}.log", "w") for k in range(3)]
-    procs = [
-        subprocess.Popen(c, stdout=f, stderr=subprocess.STDOUT, env=env)
-        for c, f in zip(commands, files, strict=True)
-    ]
-    from distributed import Client
-
-    deadline = time.monotonic() + 60
-    try:
-        while True:
-            try:
-                with Client(address, timeout="5s") as client:
-                    if len(client.scheduler_info()["workers"]) == 2:
-                        break
-            except OSError:
-                pass
-            if time.monotonic() > deadline:
-                pytest.fail("the loopback Dask cluster did not come up in 60 s")
-            time.sleep(0.5)
-        yield address
-    finally:
-        for p in procs:
-            p.terminate()
-        for p in procs:
-            p.wait(timeout=30)
-        for f in files:
-            f.close()
 
 
 @pytest.mark.slow

@@ -1,98 +1,17 @@
 """Studies on Dask: the local scheduler and a real dask.distributed cluster on loopback."""
 
 import os
-import socket
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import pandas as pd
 import pytest
+from _helpers import free_port
 
 from processing.studies import gps_filter_study, motion_study
 
 BIN = Path(sys.executable).parent
-
-
-def free_port():
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
-@pytest.fixture(scope="module")
-def cluster(tmp_path_factory):
-    """`dask scheduler` and two `dask worker` processes, on 127.0.0.1 only."""
-    logs = tmp_path_factory.mktemp("dask")
-    port = free_port()
-    address = f"tcp://127.0.0.1:{port}"
-    env = {**os.environ, "TQDM_DISABLE": "1"}
-    files = [open(logs / name, "w") for name in ("scheduler.log", "worker0.log", "worker1.log")]
-    procs = [
-        subprocess.Popen(
-            [
-                BIN / "dask",
-                "scheduler",
-                "--host",
-                "127.0.0.1",
-                "--port",
-                str(port),
-                "--no-dashboard",
-            ],
-            stdout=files[0],
-            stderr=subprocess.STDOUT,
-            env=env,
-        )
-    ]
-    for i in range(2):
-        procs.append(
-            subprocess.Popen(
-                [
-                    BIN / "dask",
-                    "worker",
-                    address,
-                    "--nthreads",
-                    "1",
-                    "--nworkers",
-                    "1",
-                    "--host",
-                    "127.0.0.1",
-                    "--no-dashboard",
-                    "--name",
-                    f"w{i}",
-                ],
-                stdout=files[1 + i],
-                stderr=subprocess.STDOUT,
-                env=env,
-            )
-        )
-    from distributed import Client
-
-    deadline = time.monotonic() + 60
-    while True:
-        try:
-            with Client(address, timeout="5s") as client:
-                if len(client.scheduler_info()["workers"]) == 2:
-                    break
-        except OSError:
-            pass
-        if time.monotonic() > deadline:
-            for p in procs:
-                p.kill()
-            for f in files:
-                f.close()
-            pytest.fail("the loopback Dask cluster did not come up in 60 s")
-        time.sleep(0.5)
-    yield address
-    for p in procs:
-        p.terminate()
-    for p in procs:
-        p.wait(timeout=30)
-    for f in files:
-        f.close()
-    for f in files:
-        f.close()
 
 
 def tasks_seen_by(address, prefix):
