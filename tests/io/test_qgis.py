@@ -175,6 +175,20 @@ def test_grids_in_qgis_match_what_was_gridded(processed):
 PROJECT_CHECK = ROOT / "tests" / "qgis" / "check_project.py"
 
 
+def check_project(gpkg, name, png):
+    """tests/qgis/check_project.py in the Debian QGIS: open the project ``name`` embedded in
+    ``gpkg``, check and render it to ``png``; the finished run (its report on stdout)."""
+    run = subprocess.run(
+        ["/usr/bin/python3", str(PROJECT_CHECK), str(gpkg), name, str(png)],
+        capture_output=True,
+        text=True,
+        env={**os.environ, "QT_QPA_PLATFORM": "offscreen"},
+        timeout=300,
+    )
+    assert run.returncode == 0, run.stderr
+    return run
+
+
 def test_embedded_project_opens_every_layer_styled_and_the_grids_in_colour(
     processed, artifacts, tmp_path
 ):
@@ -187,14 +201,7 @@ def test_embedded_project_opens_every_layer_styled_and_the_grids_in_colour(
     moved.parent.mkdir()
     shutil.copy(out, moved)
     png = artifacts / "qgis_project_render.png"
-    run = subprocess.run(
-        ["/usr/bin/python3", str(PROJECT_CHECK), str(moved), "survey", str(png)],
-        capture_output=True,
-        text=True,
-        env={**os.environ, "QT_QPA_PLATFORM": "offscreen"},
-        timeout=300,
-    )
-    assert run.returncode == 0, run.stderr
+    run = check_project(moved, "survey", png)
     noise = [line for line in run.stderr.splitlines() if line and "XDG_RUNTIME_DIR" not in line]
     report = json.loads(run.stdout)
     assert report["qgis"].startswith("3.22") and report["read"]
@@ -267,14 +274,7 @@ def local_grid(tmp_path_factory):
 
 def test_embedded_project_of_a_local_grid_opens_without_warnings(local_grid, artifacts):
     png = artifacts / "qgis_local_project_render.png"
-    run = subprocess.run(
-        ["/usr/bin/python3", str(PROJECT_CHECK), str(local_grid), "site", str(png)],
-        capture_output=True,
-        text=True,
-        env={**os.environ, "QT_QPA_PLATFORM": "offscreen"},
-        timeout=300,
-    )
-    assert run.returncode == 0, run.stderr
+    run = check_project(local_grid, "site", png)
     report = json.loads(run.stdout)
     assert report["qgis"].startswith("3.22") and report["read"]
     # opening it warns of nothing: QGIS trusts the extents the project stores rather than
